@@ -1,0 +1,193 @@
+"""The ``bg`` command: check, equations, simulate.
+
+Exit status: 0 on success, 2 on bad input (the message names file, line and
+element; no traceback), 1 on an internal error.
+
+Examples
+--------
+>>> main(["check", "no/such/model.yaml"])
+2
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+import sympy as sp
+
+from .errors import BondGraphError, ModelError
+
+__all__ = ["main"]
+
+
+def _parse_set(items) -> dict[str, float]:
+    out = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise ModelError(f"--set {item!r}: expected NAME=VALUE")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise ModelError(f"--set {item!r}: value '{value}' is not a number") from None
+    return out
+
+
+def _parse_window(text):
+    if text is None:
+        return None
+    a, sep, b = text.partition(":")
+    try:
+        w = (float(a), float(b))
+    except ValueError:
+        w = None
+    if not sep or w is None or not w[0] < w[1]:
+        raise ModelError(f"--window {text!r}: expected T0:T1 with T0 < T1")
+    return w
+
+
+def _load(path, overrides=None):
+    from .yamlio import load
+    spec = load(path)
+    return spec.with_parameters(overrides) if overrides else spec
+
+
+def cmd_check(args, out) -> int:
+    from .causality import assign_causality
+    from .graph import build_graph
+    spec = _load(args.model)
+    bg = build_graph(spec)
+    c = assign_causality(bg)
+    out.write(f"model '{spec.name}' ({spec.file}): {len(spec.elements)} elements, "
+              f"{len(spec.bonds)} bonds: valid\n\ncausality (SCAP), bond by bond:\n")
+    width = max((len(f"{b.tail} -> {b.head}") for b in spec.bonds), default=10)
+    for b in spec.bonds:
+        recv = c.effort_to[b.name]
+        out.write(f"  {b.name:<5} {f'{b.tail} -> {b.head}':<{width}}  effort into "
+                  f"{recv:<10} flow into {b.head if recv == b.tail else b.tail:<10} "
+                  f"[{c.reason[b.name]}]\n")
+    out.write("\nstorages:\n")
+    for name, kind in c.storage.items():
+        el = bg.element(name)
+        state = f"state {bg.etype(name).state}_{name}" if kind.value == "integral" else \
+            "no state: eliminated (dependent storage)"
+        out.write(f"  {name:<10} {el.type}  {kind.value:<10} {state}\n")
+    states = [f"{bg.etype(n).state}_{n}" for n, k in c.storage.items()
+              if k.value == "integral"] + [s.name for s in spec.signals]
+    for s in spec.signals:
+        out.write(f"  signal {s.name}: integral of the flow at '{s.integral_of}'\n")
+    out.write(f"\nstate variables ({len(states)}): {', '.join(states)}\n")
+    return 0
+
+
+def _equations_json(eq, p_values) -> dict:
+    return {
+        "model": eq.name, "mode": dict(eq.mode),
+        "states": [{"name": s.name, "element": s.element, "quantity": s.quantity,
+                    "initial": str(s.initial)} for s in eq.states],
+        "inputs": [{"name": i.name, "kind": i.kind, "value": str(i.value)} for i in eq.inputs],
+        "parameters": {p.name: {"value": p_values[p.name],
+                                "definition": None if p.definition is None
+                                else str(p.definition)} for p in eq.parameters},
+        "rhs": {s.name: str(r) for s, r in zip(eq.states, eq.rhs)},
+        "observed": {k: str(v) for k, v in eq.observed.items()},
+        "derivative_storages": list(eq.derivative_storages),
+        "algebraic_loops": [list(x) for x in eq.algebraic_loops],
+    }
+
+
+def cmd_equations(args, out) -> int:
+    from .simulate import compile_model
+    overrides = _parse_set(args.set)
+    spec = _load(args.model, overrides)
+    compiled = compile_model(spec)
+    eq = compiled.equations
+    pv = dict(zip(compiled.code.parameter_names, compiled.parameter_vector().tolist()))
+    if args.format == "json":
+        out.write(json.dumps(_equations_json(eq, pv), indent=2) + "\n")
+        return 0
+    fmt = sp.latex if args.format == "latex" else str
+    dot = (lambda n: rf"\dot{{{sp.latex(sp.Symbol(n))}}}") if args.format == "latex" \
+        else (lambda n: f"d{n}/dt")
+    out.write(f"% model {eq.name}\n" if args.format == "latex" else f"model {eq.name}\n")
+    out.write(f"states: {', '.join(s.name for s in eq.states)}\n"
+              f"inputs: {', '.join(f'{i.name} = {fmt(i.value)}' for i in eq.inputs)}\n")
+    if eq.derivative_storages:
+        out.write(f"eliminated (derivative causality): {', '.join(eq.derivative_storages)}\n")
+    for s, r in zip(eq.states, eq.rhs):
+        out.write(f"{dot(s.name)} = {fmt(r)}\n")
+    return 0
+
+
+def cmd_simulate(args, out) -> int:
+    from .simulate import simulate
+    overrides = _parse_set(args.set)
+    window = _parse_window(args.window)
+    spec = _load(args.model, overrides)
+    if args.out and not args.out.endswith((".csv", ".npz")):
+        raise ModelError(f"--out {args.out}: must end in .csv or .npz")
+    if window is not None and window[1] > args.t_end:
+        raise ModelError(f"--window {args.window}: ends after --t-end {args.t_end}")
+    res = simulate(spec, args.t_end, window=window, method=args.method)
+    if args.out:
+        res.to_file(args.out)
+    if args.json:
+        out.write(res.to_json(window) + "\n")
+    else:
+        led = res.ledger_over(window) if window else res.ledger
+        out.write(f"simulated '{spec.name}' to t = {res.t[-1]:g} s: {res.message}\n")
+        for name in res.signals:
+            if "[" not in name and "." not in name:
+                out.write(f"  {name:<12} final {res[name][-1]: .6g}\n")
+        out.write(f"energy over [{led.t0:g}, {led.t1:g}] s: supplied {led.total_supplied:.6g}, "
+                  f"dissipated {led.total_dissipated:.6g}, stored {led.total_stored:+.6g}, "
+                  f"residual {led.residual:.3g}\n")
+    return 0 if res.success else 1
+
+
+def _parser():
+    ap = argparse.ArgumentParser(prog="bg", description="Bond-graph models: check, derive, "
+                                 "simulate.")
+    sub = ap.add_subparsers(dest="command", required=True)
+    c = sub.add_parser("check", help="validate, assign causality, list the states")
+    c.add_argument("model")
+    e = sub.add_parser("equations", help="print the derived state equations")
+    e.add_argument("model")
+    e.add_argument("--set", action="append", metavar="NAME=VALUE")
+    e.add_argument("--format", choices=("text", "latex", "json"), default="text")
+    s = sub.add_parser("simulate", help="integrate from the model's initial values")
+    s.add_argument("model")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE")
+    s.add_argument("--t-end", type=float, default=1.0)
+    s.add_argument("--window", metavar="T0:T1")
+    s.add_argument("--out", metavar="FILE.csv|FILE.npz")
+    s.add_argument("--json", action="store_true")
+    s.add_argument("--method", choices=("Radau", "BDF", "LSODA"), default="Radau")
+    return ap
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    handler = {"check": cmd_check, "equations": cmd_equations,
+               "simulate": cmd_simulate}[args.command]
+    try:
+        return handler(args, sys.stdout)
+    except BondGraphError as exc:
+        print(f"bg {args.command}: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"bg {args.command}: {exc}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # a bug, not bad input
+        if os.environ.get("BG_DEBUG"):
+            raise
+        print(f"bg {args.command}: internal error: {type(exc).__name__}: {exc} "
+              "(set BG_DEBUG=1 for a traceback)", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,98 @@
+"""The energy ledger: what each element supplied, dissipated or stored.
+
+Supplied and dissipated energies are the solver's own integrals of power
+(extra states ``E[...]``); stored energy is the storage function evaluated
+at the ends. The balance residual is
+``sum(supplied) - sum(dissipated) - sum(change in storage)``, which sits at
+the solver's tolerance when the run is correct. Energy lost in state jumps
+(a switch that forces an inductor current to zero) is a separate,
+named entry, never dropped.
+
+Examples
+--------
+>>> led = Ledger(0.0, 1.0, {"V": 2.0}, {"R": 1.5}, {"C": 0.5}, {})
+>>> led.residual
+0.0
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+
+__all__ = ["Ledger", "ledger_from_samples"]
+
+
+@dataclass(frozen=True)
+class Ledger:
+    """Energy bookkeeping over ``[t0, t1]`` (joules, or the model's energy unit)."""
+
+    t0: float
+    t1: float
+    supplied: Mapping[str, float]
+    dissipated: Mapping[str, float]
+    stored: Mapping[str, float]           # change in stored energy
+    jumps: Mapping[str, float] = field(default_factory=dict)   # lost in state resets
+
+    @property
+    def total_supplied(self) -> float:
+        return float(sum(self.supplied.values()))
+
+    @property
+    def total_dissipated(self) -> float:
+        return float(sum(self.dissipated.values()) + sum(self.jumps.values()))
+
+    @property
+    def total_stored(self) -> float:
+        return float(sum(self.stored.values()))
+
+    @property
+    def residual(self) -> float:
+        """supplied - dissipated - change in storage."""
+        return self.total_supplied - self.total_dissipated - self.total_stored
+
+    @property
+    def scale(self) -> float:
+        """Largest gross energy flow, to judge the residual against."""
+        vals = [abs(v) for d in (self.supplied, self.dissipated, self.stored, self.jumps)
+                for v in d.values()]
+        return max(vals, default=0.0)
+
+    def relative_residual(self) -> float:
+        s = self.scale
+        return abs(self.residual) / s if s > 0 else abs(self.residual)
+
+    def as_dict(self) -> dict:
+        return {"t0": self.t0, "t1": self.t1,
+                "supplied": dict(self.supplied), "dissipated": dict(self.dissipated),
+                "stored": dict(self.stored), "jumps": dict(self.jumps),
+                "total_supplied": self.total_supplied,
+                "total_dissipated": self.total_dissipated,
+                "total_stored": self.total_stored,
+                "residual": self.residual, "relative_residual": self.relative_residual()}
+
+
+def ledger_from_samples(t, integrals: Mapping[str, tuple[str, np.ndarray]],
+                        stored: Mapping[str, np.ndarray], window=None,
+                        jumps: Mapping[str, np.ndarray] | None = None) -> Ledger:
+    """Build a ledger from sampled energy integrals and stored energies.
+
+    Parameters
+    ----------
+    t : array of sample times (the window ends must be samples)
+    integrals : element -> (``"supplied"`` | ``"dissipated"``, cumulative energy samples)
+    stored : element -> stored-energy samples
+    window : (t0, t1), optional; default the whole run
+    jumps : element -> cumulative energy lost in resets, optional
+    """
+    t = np.asarray(t)
+    t0, t1 = (t[0], t[-1]) if window is None else window
+    i0 = int(np.searchsorted(t, t0, side="left"))
+    i1 = int(np.searchsorted(t, t1, side="right")) - 1
+    d = lambda a: float(a[i1] - a[i0])  # noqa: E731
+    sup = {k: d(a) for k, (kind, a) in integrals.items() if kind == "supplied"}
+    dis = {k: d(a) for k, (kind, a) in integrals.items() if kind == "dissipated"}
+    sto = {k: d(a) for k, a in stored.items()}
+    jmp = {k: d(a) for k, a in (jumps or {}).items()}
+    return Ledger(float(t[i0]), float(t[i1]), sup, dis, sto, jmp)

@@ -1,0 +1,68 @@
+# Tucker & Fite (2010), Fig. 2: the knee of the transfemoral prosthesis, exactly.
+# Brushed DC motor (Maxon RE40) -> ball screw -> three-bar linkage -> knee.
+# Sign convention (docs/knee_physics.md): positive V drives positive knee speed;
+# the MTF modulus is k_theta = dtheta_k/dx of eq. 5 (positive magnitude), so
+# knee speed = k_theta * ball-nut speed and ball-screw force F = k_theta * tau (eq. 4).
+bondgraph: 1
+name: knee_full
+description: Fig. 2 bond graph with the configuration-dependent linkage Jacobian (eqs. 1, 2, 5).
+parameters:
+  # Table I
+  L1: {value: 0.303, unit: m}
+  L2: {value: 0.064, unit: m}
+  alpha_o: {value: 2.21, unit: rad}
+  kt: {value: 6.03e-2, unit: N m/A}
+  kl: {value: 3.2e-4, unit: m/rad}
+  Lm: {value: 3.29e-4, unit: H}
+  Rm: {value: 1.6, unit: ohm}
+  Jm: {value: 1.46e-5, unit: kg m^2}
+  ml: {value: 1.04, unit: kg}
+  Jk: {value: 0.15, unit: kg m^2}
+  bm: {value: 6.2e-5, unit: N m s/rad}
+  bl: {value: 0.0, unit: kg/s}
+  bk: {value: 0.0, unit: N m s/rad}
+  # Inputs and initial values (not in the paper; override with --set)
+  V: {value: 0.0, unit: V}              # motor terminal voltage (0: leads shorted)
+  tau_ext: {value: 10.0, unit: N m}     # torque imposed at the knee
+  theta0: {value: 0.3, unit: rad}       # initial knee angle
+  i0: {value: 0.0, unit: A}             # initial coil current
+  omega_m0: {value: 0.0, unit: rad/s}   # initial motor speed
+signals:
+  theta_k: {integral_of: knee, initial: theta0}
+elements:
+  V:       {type: Se, value: V}
+  coil:    {type: "1"}
+  Rm:      {type: R, value: Rm}
+  Lm:      {type: I, value: Lm, initial: Lm*i0}
+  kt:      {type: GY, modulus: kt}
+  rotor:   {type: "1"}
+  Jm:      {type: I, value: Jm, initial: Jm*omega_m0}
+  bm:      {type: R, value: bm}
+  kl:      {type: TF, modulus: kl}
+  nut:     {type: "1"}
+  ml:      {type: I, value: ml}
+  bl:      {type: R, value: bl}
+  k_theta:
+    type: MTF
+    modulus: sqrt(L1^2 + L2^2 - 2*L1*L2*cos(alpha_o - theta_k)) / (L1*L2*sin(alpha_o - theta_k))
+  knee:    {type: "1"}
+  Jk:      {type: I, value: Jk}
+  bk:      {type: R, value: bk}
+  tau_ext: {type: Se, value: tau_ext}
+bonds:
+  - V -> coil
+  - coil -> Rm
+  - coil -> Lm
+  - coil -> kt
+  - kt -> rotor
+  - rotor -> Jm
+  - rotor -> bm
+  - rotor -> kl
+  - kl -> nut
+  - nut -> ml
+  - nut -> bl
+  - nut -> k_theta
+  - k_theta -> knee
+  - knee -> Jk
+  - knee -> bk
+  - tau_ext -> knee
