@@ -196,8 +196,8 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
                                           targets={"e", "f"}, source=el.source,
                                           element=el.name)
                 want = "e" if receives_flow else "f"
-                g = g if lhs == want else _invert(g, ev if lhs == "e" else fv,
-                                                  ev if want == "e" else fv, el)
+                if lhs != want:     # law gives lhs(other); causality needs other(lhs)
+                    g = _invert(g, fv if lhs == "e" else ev, ev if lhs == "e" else fv, el)
                 if want == "e":
                     put(E_[b], g.xreplace({fv: f}), el.name)
                 else:
@@ -262,7 +262,7 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
         xdot[nm.signals[sig.name]] = flow
         x_list.append(nm.signals[sig.name])
 
-    G = sp.Matrix([sub(xdot[x]) for x in x_list])
+    G = sp.Matrix(len(x_list), 1, [sub(xdot[x]) for x in x_list])
     Ds = list(dsym.values())
     Dvec = sp.Matrix(Ds)
     if Ds:
@@ -274,10 +274,11 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
                 raise DerivationError("storage in derivative causality depends on its own "
                                       "rate (an ill-posed model)", element=name,
                                       source=bg.element(name).source)
-            J[i, :] = sp.Matrix([Psi]).jacobian(x_list)
+            if x_list:
+                J[i, :] = sp.Matrix([Psi]).jacobian(x_list)
             w[i] = sp.diff(Psi, T) + sum(sp.diff(Psi, inp.symbol) * sp.diff(inp.value, T)
                                          for inp in inputs)
-        GD = G.jacobian(Ds)
+        GD = G.jacobian(Ds) if x_list else sp.zeros(0, len(Ds))
         if any(sp.diff(GD, D) != sp.zeros(*GD.shape) for D in Ds):
             raise DerivationError("derivative causality enters the state equations "
                                   "nonlinearly; this is not supported",
@@ -395,15 +396,31 @@ def _solve_assignments(assign, loops) -> dict:
     return values
 
 
-def _invert(g, have, want, el):
-    """Solve ``y = g(have)`` for the other variable (causality demands the inverse law)."""
-    y = sp.Dummy("y")
-    sols = sp.solve(sp.Eq(y, g), have)
+def _invert(g, var, result, el):
+    """Solve ``y = g(var)`` for ``var`` and return it as a function of ``result`` (= y).
+
+    Branches that are not real inverses (checked at sample points) are dropped.
+    """
+    y = sp.Dummy("y", real=True)
+    sols = [s for s in sp.solve(sp.Eq(y, g), var) if _real_inverse(s, g, var, y)]
     if len(sols) != 1:
         raise DerivationError("the causality here needs the inverse of the law, which has "
-                              f"{len(sols) or 'no'} closed-form solution(s)",
+                              f"{len(sols) or 'no'} real closed-form solution(s)",
                               source=el.source, element=el.name)
-    return sols[0].xreplace({y: want})
+    return sols[0].xreplace({y: result})
+
+
+def _real_inverse(sol, g, var, y):
+    others = sorted((sol.free_symbols | g.free_symbols) - {var, y}, key=str)
+    for k, v in enumerate((0.1, 0.37, -0.23)):
+        point = {s: 0.5 + 0.25 * ((j + k) % 3) for j, s in enumerate(others)}
+        x_val = complex(sol.xreplace({**point, y: v}).evalf())
+        if abs(x_val.imag) > 1e-9 * (1 + abs(x_val)):
+            return False
+        back = complex(g.xreplace({**point, var: x_val.real}).evalf())
+        if abs(back - v) > 1e-8 * (1 + abs(v)):
+            return False
+    return True
 
 
 def _solve_state(law, x, own, el):

@@ -1,0 +1,232 @@
+"""Switched (hybrid) systems: interface types and the ``simulate_hybrid`` driver.
+
+A hybrid system has controlled switches, driven by a known schedule (PWM
+edges, never searched for), and autonomous switches (diodes) toggled by
+guards ``g(t, x)`` crossing zero. Each combination of switch states (a
+*key*) is a mode with its own vector field. The system derives modes
+lazily; the driver asks only for modes actually reached and caches them.
+
+Examples
+--------
+A constant-current ramp with an ideal diode that stops conducting when the
+current reaches zero (state ``x = [i]``, ``di/dt = -1`` while on):
+
+>>> import numpy as np
+>>> from solvers import Guard, HybridSystem, Mode, simulate_hybrid
+>>> on = Mode((True,), lambda t, x: np.array([-1.0]), None,
+...           (Guard(0, lambda t, x: x[0], -1, c=np.array([1.0])),),
+...           affine=(np.zeros((1, 1)), np.array([-1.0])))
+>>> off = Mode((False,), lambda t, x: np.zeros(1), None,
+...            (Guard(0, lambda t, x: x[0], +1, c=np.array([1.0])),),
+...            affine=(np.zeros((1, 1)), np.zeros(1)))
+>>> sys = HybridSystem(n_states=1, n_dynamic=1, controlled=[False],
+...                    mode={(True,): on, (False,): off})
+>>> res = simulate_hybrid(sys, (0.0, 2.0), [0.5], key0=(True,))
+>>> res.engine, res.t_events.tolist(), res.modes
+('exact', [0.5], [(True,), (False,)])
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._common import ModeCache, NotAffineError, ResetResolver, key_of, mask_of, prepare_schedule
+from .results import EventLog, HybridResult, ResetLog
+
+__all__ = ["Guard", "Mode", "HybridSystem", "simulate_hybrid"]
+
+
+@dataclass(frozen=True)
+class Guard:
+    """Switching condition of an autonomous switch.
+
+    Parameters
+    ----------
+    switch : int
+        Index of the autonomous switch this guard toggles.
+    fun : callable
+        ``g(t, x)`` over the full state vector.
+    direction : int
+        +1: fires when ``g`` crosses 0 upward; -1: downward.
+    c, d : ndarray of length n_dynamic, float
+        If ``c`` is given, ``g(t, x) = c @ x[:n] + d`` exactly (affine
+        guard); required by the exact engine.
+    name : str
+    """
+
+    switch: int
+    fun: Callable[[float, np.ndarray], float]
+    direction: int
+    c: np.ndarray | None = None
+    d: float = 0.0
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One switching mode.
+
+    Parameters
+    ----------
+    key : tuple of bool
+        State of every switch, controlled and autonomous.
+    rhs : callable
+        ``dx/dt = rhs(t, x)`` over the full state ``[x_dyn, E]``.
+    jac : callable or None
+        Jacobian of ``rhs`` (full state).
+    guards : tuple of Guard
+        Guards that can fire from this mode.
+    affine : (A, b) or None
+        ``dx_dyn/dt = A x_dyn + b``, constant in the mode.
+    quadratic : (Q, L, c) or None
+        ``dE_k/dt = x^T Q_k x + L_k . x + c_k`` with ``x = x_dyn``.
+    """
+
+    key: tuple
+    rhs: Callable[[float, np.ndarray], np.ndarray]
+    jac: Callable[[float, np.ndarray], np.ndarray] | None
+    guards: tuple = ()
+    affine: tuple | None = None
+    quadratic: tuple | None = None
+
+
+@dataclass
+class HybridSystem:
+    """Concrete hybrid system built from callables (or a dict of modes).
+
+    Parameters
+    ----------
+    n_states, n_dynamic : int
+        ``n + m`` and ``n``.
+    controlled : sequence of bool
+        Marks the schedule-driven switches.
+    mode : callable or mapping
+        ``mode(key) -> Mode``, or a mapping from keys to modes.
+    schedule : callable, optional
+        ``schedule(t0, t1) -> (times, states)``; ``states[k]`` (bools over
+        the controlled switches, in index order) is in force from
+        ``times[k]`` on. An entry at or before ``t0`` sets the initial
+        controlled state. None: the controlled switches never change.
+    reset : callable, optional
+        ``reset(old_key, new_key, t, x) -> x``, the jump at a mode change.
+    reset_affine : callable, optional
+        ``reset_affine(old_key, new_key) -> (R, r) or None`` (identity): the
+        same jump as ``x -> R x + r``; lets the exact engine skip probing.
+    switch_names : sequence of str, optional
+        Used in messages.
+    """
+
+    n_states: int
+    n_dynamic: int
+    controlled: Sequence[bool]
+    mode: Callable | Mapping
+    schedule: Callable | None = None
+    reset: Callable | None = None
+    reset_affine: Callable | None = None
+    switch_names: Sequence[str] | None = field(default=None)
+
+    def __post_init__(self):
+        self.controlled = np.asarray(self.controlled, dtype=bool).reshape(-1)
+        if isinstance(self.mode, Mapping):
+            table = dict(self.mode)
+            self.mode = lambda key: table[tuple(bool(v) for v in key)]
+
+    @property
+    def n_switches(self):
+        return int(self.controlled.size)
+
+
+def _assemble(out, cache, t_wall, n_switches):
+    modes = [key_of(mk, n_switches) for mk in out.mode_masks]
+    events = EventLog(out.ev_t, out.ev_switch, out.ev_kind, out.ev_old, out.ev_new, modes)
+    resets = ResetLog(out.rs_t, out.rs_old, out.rs_new, out.rs_xb, out.rs_xa, modes)
+    return HybridResult(
+        t=out.t, x=np.ascontiguousarray(out.x.T), mode_index=out.mode_index, modes=modes,
+        t_events=out.ev_t, events=events, resets=resets,
+        n_mode_switches=out.n_mode_switches, n_events_located=out.n_events_located,
+        n_modes_derived=len(cache), nfev=out.nfev, njev=out.njev, nlu=out.nlu,
+        nsteps=out.nsteps, status=out.status, message=out.message, success=out.status == 0,
+        solve_seconds=max(t_wall - cache.derive_seconds, 0.0), engine=out.engine,
+        n_expm=out.n_expm, derive_seconds=cache.derive_seconds)
+
+
+def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Radau",
+                    rtol=1e-8, atol=1e-10, max_step=np.inf, max_events=10_000_000,
+                    zeno_events=1000, zeno_window=1e-9, t_eval=None):
+    """Simulate a switched system over ``t_span``.
+
+    Parameters
+    ----------
+    system : hybrid system
+        See :class:`HybridSystem` for the protocol.
+    t_span : (float, float)
+    x0 : array_like, shape (n_states,)
+    key0 : sequence of bool, optional
+        Initial guess of the switch states (autonomous ones are then made
+        consistent; controlled ones come from the schedule). Default all off.
+    engine : {"auto", "exact", "stiff"}
+        "exact": closed-form piecewise-affine engine (every reached mode
+        needs ``affine``, ``quadratic`` when there are integrals, and guards
+        with ``c``; resets must be affine). "stiff": scipy solver per mode.
+        "auto": exact, falling back to stiff when something reached is not
+        affine.
+    method : {"Radau", "BDF", "LSODA"}
+        Solver of the stiff engine.
+    rtol, atol : float
+        Stiff engine tolerances; ``atol`` is also the absolute round-off
+        tolerance of guard values (times ``sum |c|``).
+    max_step : float
+        Longest step (stiff) or propagation interval (exact).
+    max_events : int
+        Stop (status -1) after this many events.
+    zeno_events, zeno_window : int, float
+        Stop (status -1) when more than ``zeno_events`` events fall within
+        ``zeno_window`` seconds of simulated time.
+    t_eval : array_like, optional
+        Sorted times in ``t_span`` to sample (dense output); by default
+        every interval end and event (pre- and post-event samples).
+
+    Returns
+    -------
+    HybridResult
+    """
+    t_wall = time.perf_counter()
+    t0, t1 = float(t_span[0]), float(t_span[1])
+    if not t1 > t0:
+        raise ValueError("t_span must be increasing")
+    if engine not in ("auto", "exact", "stiff"):
+        raise ValueError("engine must be 'auto', 'exact' or 'stiff'")
+    cache = ModeCache(system)
+    x0 = np.asarray(x0, dtype=float).reshape(-1)
+    if x0.size != cache.N:
+        raise ValueError(f"x0 must have n_states={cache.N} entries")
+    if t_eval is not None:
+        t_eval = np.asarray(t_eval, dtype=float).reshape(-1)
+        if np.any(np.diff(t_eval) < 0) or (t_eval.size and (t_eval[0] < t0 or t_eval[-1] > t1)):
+            raise ValueError("t_eval must be sorted and within t_span")
+    mask0 = 0 if key0 is None else mask_of(key0)
+    sched_t, sched_b, mask0 = prepare_schedule(system, cache, t0, t1, mask0)
+    resets = ResetResolver(system, cache.N)
+    common = dict(max_step=float(max_step), max_events=int(max_events),
+                  zeno_events=int(zeno_events), zeno_window=float(zeno_window))
+    out = None
+    if engine in ("auto", "exact"):
+        from .exact import run_exact
+        try:
+            out = run_exact(system, cache, resets, t0, t1, x0, mask0, sched_t, sched_b, t_eval,
+                            atol=atol, **common)
+        except NotAffineError as err:
+            if engine == "exact":
+                from ._common import EngineOutput
+                z0, zi = np.zeros(0), np.zeros(0, dtype=np.int64)
+                out = EngineOutput("exact", z0, np.zeros((0, cache.N)), zi, [], z0, zi, zi, zi, zi,
+                                   z0, zi, zi, np.zeros((0, cache.N)), np.zeros((0, cache.N)),
+                                   status=-1, message=f"exact engine not applicable: {err}")
+    if out is None:
+        from .stiff import run_stiff
+        out = run_stiff(system, cache, resets, t0, t1, x0, mask0, sched_t, sched_b, t_eval,
+                        method=method, rtol=rtol, atol=atol, **common)
+    return _assemble(out, cache, time.perf_counter() - t_wall, cache.n_switches)

@@ -1,0 +1,241 @@
+"""Stiff engine: scipy's implicit solvers within each mode.
+
+A fresh ``scipy.integrate`` solver (Radau, BDF or LSODA, with the mode's
+analytic Jacobian) runs from each event to the next schedule edge. After
+every accepted step the guards are checked on the step's dense output at
+``N_CHECK`` interior points, so two crossings inside one step are found
+too; the first crossing is refined with ``brentq`` on the dense output to
+a few ulps of ``t``. Mode selection is :func:`solvers.selection.select_mode`.
+"""
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+from scipy.integrate import BDF, LSODA, Radau
+from scipy.optimize import brentq
+
+from ._common import EngineOutput, switches_text
+from .selection import REL_GUARD_TOL, InconsistentModeError, select_mode
+
+__all__ = ["run_stiff", "METHODS"]
+
+METHODS = {"Radau": Radau, "BDF": BDF, "LSODA": LSODA}
+N_CHECK = 8
+EPS = np.finfo(float).eps
+
+
+class _Guards:
+    """Guard values ``s = direction * g`` of a mode, vectorized over samples."""
+
+    def __init__(self, mode, n, atol):
+        self.mode, self.n, self.atol = mode, n, atol
+        self.gs = mode.guards
+
+    def s(self, j, t, x):
+        g = self.gs[j]
+        if g.c is not None:
+            return g.direction * (np.asarray(g.c) @ x[:self.n] + g.d)
+        return g.direction * float(g.fun(t, x))
+
+    def s_many(self, j, ts, xs):
+        g = self.gs[j]
+        if g.c is not None:
+            return g.direction * (np.asarray(g.c) @ xs[:self.n] + g.d)
+        return np.array([g.direction * float(g.fun(t, xs[:, k])) for k, t in enumerate(ts)])
+
+    def tol(self, j, x):
+        g = self.gs[j]
+        if g.c is not None:
+            c = np.abs(np.asarray(g.c, dtype=float))
+            return REL_GUARD_TOL * (c @ np.abs(x[:self.n]) + abs(g.d)) + self.atol * c.sum()
+        return self.atol
+
+
+def _first_crossing(G, theta, t_old, t_new, sol):
+    """Earliest ``(t*, j)`` in ``(t_old, t_new]`` where a guard rises above its
+    threshold, refined on the dense output; ``(None, -1)`` if none."""
+    ts = np.linspace(t_old, t_new, N_CHECK + 2)
+    xs = sol(ts)
+    best, jbest = None, -1
+    for j in range(len(G.gs)):
+        s = G.s_many(j, ts, xs)
+        for k in range(1, ts.size):
+            thr = theta[j] + max(G.tol(j, xs[:, k - 1]), G.tol(j, xs[:, k]))
+            if s[k] > thr:
+                lo = ts[k - 1]
+                if s[k - 1] >= theta[j]:
+                    tc = lo
+                else:
+                    f = lambda tt, j=j: G.s(j, tt, sol(tt)) - theta[j]  # noqa: E731
+                    tc = brentq(f, lo, ts[k], xtol=4 * EPS * max(abs(lo), abs(ts[k])),
+                                rtol=4 * EPS)
+                if best is None or tc < best:
+                    best, jbest = tc, j
+                break
+    return best, jbest
+
+
+def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval, *,
+              method, rtol, atol, max_step, max_events, zeno_events, zeno_window):
+    """Run the stiff engine (see module docstring); returns an EngineOutput."""
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {sorted(METHODS)}")
+    Solver = METHODS[method]
+    n = cache.n
+    index, masks = {}, []
+
+    def idx(mask):
+        if mask not in index:
+            index[mask] = len(masks)
+            masks.append(mask)
+        return index[mask]
+
+    ts, xs, ms = [], [], []
+    ev = ([], [], [], [], [])
+    rs = ([], [], [], [], [])
+    counters = dict(nfev=0, njev=0, nlu=0, nsteps=0, nsw=0, nloc=0)
+    ring = deque(maxlen=zeno_events + 1)
+    te = None if t_eval is None else np.asarray(t_eval, dtype=float)
+    te_pos = 0
+    status, message = 0, "The solver successfully reached the end of the integration interval."
+    reset_fn = (lambda o, k, t, x: resets.apply(o, k, t, x)) if resets.active else None
+
+    def sample(t, x, mask):
+        ts.append(t)
+        xs.append(np.array(x, dtype=float))
+        ms.append(idx(mask))
+
+    def sample_eval(t_lo, t_hi, include_hi, sol, mask):
+        nonlocal te_pos
+        while te_pos < te.size and (te[te_pos] < t_hi or (include_hi and te[te_pos] == t_hi)):
+            if te[te_pos] >= t_lo:
+                sample(te[te_pos], sol(te[te_pos]), mask)
+            te_pos += 1
+
+    def segment(t, x, t_next, key):
+        """Integrate in mode ``key`` from t toward t_next; stop at a crossing.
+
+        Returns ``(t_stop, x_stop, fired_switch or -1, error message or None)``.
+        """
+        mode = cache.get(key)
+        G = _Guards(mode, n, atol)
+        theta = np.empty(len(G.gs))
+        for j in range(len(G.gs)):
+            s0 = G.s(j, t, x)
+            if s0 > G.tol(j, x):
+                return t, x, mode.guards[j].switch, None   # violated at start (a reset)
+            theta[j] = max(s0, 0.0)
+        kw = {} if mode.jac is None else {"jac": mode.jac}
+        solver = Solver(mode.rhs, t, x, t_next, rtol=rtol, atol=atol, max_step=max_step, **kw)
+        out = (t_next, None, -1, None)
+        while solver.status == "running":
+            msg = solver.step()
+            counters["nsteps"] += 1
+            if solver.status == "failed":
+                out = (solver.t, solver.y, -1, f"{method} failed at t={solver.t:.17g}: {msg}")
+                break
+            sol = solver.dense_output()
+            t_fire, j = _first_crossing(G, theta, solver.t_old, solver.t, sol)
+            if j >= 0:
+                if te is not None:
+                    sample_eval(solver.t_old, t_fire, False, sol, key)
+                out = (float(t_fire), sol(t_fire), mode.guards[j].switch, None)
+                break
+            if te is not None:
+                sample_eval(solver.t_old, solver.t, solver.t >= t1, sol, key)
+            else:
+                sample(solver.t, solver.y, key)
+        for name in ("nfev", "njev", "nlu"):
+            counters[name] += getattr(solver, name)
+        if out[1] is None:
+            out = (t_next, solver.y.copy(), -1, None)
+        return out
+
+    t, x = float(t0), np.array(x0, dtype=float)
+    try:
+        key = select_mode(cache.get, key0, key0, cache.auto_mask, t, x, n, rel=REL_GUARD_TOL,
+                          atol=atol)
+    except InconsistentModeError as err:
+        key = None
+        status, message = -1, (f"no consistent initial mode at t={t:.17g}: switches involved "
+                               f"{switches_text(system, err.involved)}")
+    if key is not None and te is None:
+        sample(t, x, key)
+    k_edge = 0
+    while key is not None:
+        t_next = sched_t[k_edge] if k_edge < sched_t.size else t1
+        sw = -1
+        if t_next > t:
+            t, x, sw, err = segment(t, x, t_next, key)
+            if err is not None:
+                status, message = -1, err
+                break
+            x = np.array(x, dtype=float)
+        if sw >= 0:
+            forced, kind = key ^ (1 << sw), 1
+        elif k_edge < sched_t.size and t >= sched_t[k_edge]:
+            forced, kind = (key & ~cache.ctrl_mask) | int(sched_b[k_edge]), 0
+            k_edge += 1
+            if forced == key:
+                continue
+            sw = next(b for b in range(63) if ((forced ^ key) >> b) & 1)
+        else:
+            break                                   # reached t1
+        # --- event at t: select, reset, record ---
+        try:
+            new_key = select_mode(cache.get, key, forced, cache.auto_mask, t, x, n,
+                                  reset=reset_fn, rel=REL_GUARD_TOL, atol=atol)
+        except InconsistentModeError as err:
+            status, message = -1, (f"no consistent mode at t={t:.17g}: switches involved "
+                                   f"{switches_text(system, err.involved)}; every "
+                                   "combination of them violates a guard")
+            break
+        x_post = x
+        if reset_fn is not None and new_key != key:
+            x_post = np.asarray(reset_fn(key, new_key, t, x), dtype=float)
+            if not np.array_equal(x_post, x):
+                for lst, v in zip(rs, (t, idx(key), idx(new_key), x.copy(), x_post.copy())):
+                    lst.append(v)
+        if te is None:
+            sample(t, x, key)
+            sample(t, x_post, new_key)
+        for lst, v in zip(ev, (t, sw, kind, idx(key), idx(new_key))):
+            lst.append(v)
+        counters["nloc"] += kind == 1
+        counters["nsw"] += new_key != key
+        ring.append((t, (key ^ new_key) | (1 << sw)))
+        key, x = new_key, np.array(x_post, dtype=float)
+        if len(ring) == ring.maxlen and t - ring[0][0] <= zeno_window:
+            mask = 0
+            for _, mk in ring:
+                mask |= mk
+            status, message = -1, (f"chattering (Zeno) stopped at t={t:.17g}: more than "
+                                   f"{zeno_events} events within {zeno_window:g} s of "
+                                   f"simulated time; switches involved: "
+                                   f"{switches_text(system, mask)}")
+            break
+        if len(ev[0]) >= max_events:
+            status, message = -1, f"max_events={max_events} reached at t={t:.17g}"
+            break
+    if status == 0 and key is not None:
+        if te is not None:
+            while te_pos < te.size:
+                sample(te[te_pos], x, key)
+                te_pos += 1
+        elif not ts or ts[-1] != t:
+            sample(t, x, key)
+    N = cache.N
+    return EngineOutput(
+        engine="stiff", t=np.array(ts, dtype=float),
+        x=np.array(xs, dtype=float).reshape(-1, N), mode_index=np.array(ms, dtype=np.int64),
+        mode_masks=masks,
+        ev_t=np.array(ev[0], dtype=float), ev_switch=np.array(ev[1], dtype=np.int64),
+        ev_kind=np.array(ev[2], dtype=np.int64), ev_old=np.array(ev[3], dtype=np.int64),
+        ev_new=np.array(ev[4], dtype=np.int64),
+        rs_t=np.array(rs[0], dtype=float), rs_old=np.array(rs[1], dtype=np.int64),
+        rs_new=np.array(rs[2], dtype=np.int64), rs_xb=np.array(rs[3]).reshape(-1, N),
+        rs_xa=np.array(rs[4]).reshape(-1, N),
+        n_mode_switches=int(counters["nsw"]), n_events_located=int(counters["nloc"]),
+        nfev=counters["nfev"], njev=counters["njev"], nlu=counters["nlu"],
+        nsteps=counters["nsteps"], status=status, message=message)

@@ -1,0 +1,100 @@
+"""The ``bg`` command as a user runs it: check, equations, simulate."""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from bondgraph.cli import main
+from tests.reference import knee as ref
+
+MODELS = os.path.join(os.path.dirname(__file__), "..", "models")
+FULL = os.path.join(MODELS, "knee_full.yaml")
+REDUCED = os.path.join(MODELS, "knee_reduced.yaml")
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_check_prints_causality_bond_by_bond(capsys):
+    code, out, _ = run(capsys, "check", FULL)
+    assert code == 0
+    assert out.count("effort into") == 16            # one line per bond
+    assert "fixed by Se 'V'" in out
+    assert "ml         I  derivative" in out and "Jk         I  derivative" in out
+    assert "state variables (3): p_Lm, p_Jm, theta_k" in out
+
+
+def test_equations_json_is_readable_by_sympy(capsys):
+    code, out, _ = run(capsys, "equations", REDUCED, "--format", "json", "--set", "theta_k=1.1")
+    assert code == 0
+    doc = json.loads(out)
+    assert [s["name"] for s in doc["states"]] == ["p_Lm", "p_Jeq"]
+    assert doc["states"][0]["element"] == "Lm" and doc["states"][0]["quantity"] == "p"
+    assert [i["name"] for i in doc["inputs"]] == ["V", "tau_ext"]
+    want = ref.reduced_parameters_numeric(1.1)
+    assert doc["parameters"]["Jeq"]["value"] == pytest.approx(want["Jeq"], rel=1e-12)
+    assert doc["parameters"]["theta_k"]["value"] == 1.1
+    # eq. 9 in the state p_Lm = Lm i, p_Jeq = Jeq w; strings parse back with sympy
+    rhs = sp.sympify(doc["rhs"]["p_Lm"])
+    Lm, Rm, keq, Jeq, V = sp.symbols("Lm Rm keq Jeq V")
+    pL, pJ = sp.symbols("p_Lm p_Jeq")
+    assert sp.simplify(rhs - (V - Rm * pL / Lm - keq * pJ / Jeq)) == 0
+    assert "Rm.p" in doc["observed"] and "b1.e" in doc["observed"]
+
+
+@pytest.mark.parametrize("fmt", ["text", "latex"])
+def test_equations_text_and_latex(capsys, fmt):
+    code, out, _ = run(capsys, "equations", FULL, "--format", fmt)
+    assert code == 0
+    assert ("\\dot" in out) if fmt == "latex" else ("dp_Lm/dt = " in out)
+    assert "eliminated (derivative causality): ml, Jk" in out
+
+
+def test_simulate_json_summary(capsys, tmp_path):
+    out_file = tmp_path / "run.npz"
+    code, out, _ = run(capsys, "simulate", FULL, "--t-end", "0.5", "--window", "0.25:0.5",
+                       "--out", str(out_file), "--json", "--set", "tau_ext=5")
+    assert code == 0
+    doc = json.loads(out)
+    for key in ("Lm.f", "Jk.f", "Rm.p", "theta_k"):
+        assert key in doc["final"] and key in doc["mean"]
+    led = doc["energy"]
+    assert led["t0"] == 0.25 and led["t1"] == 0.5
+    assert abs(led["residual"]) < 1e-8 * max(abs(v) for v in led["supplied"].values())
+    assert set(led["dissipated"]) == {"Rm", "bm", "bl", "bk"}
+    assert set(led["stored"]) == {"Lm", "Jm", "ml", "Jk"}
+    for key in ("steps", "nfev", "compile_seconds", "solve_seconds"):
+        assert key in doc["stats"]
+    data = np.load(out_file)
+    assert data["t"][-1] == 0.5 and "theta_k" in data.files
+    # the power signal is e*f of the same element
+    np.testing.assert_allclose(data["Rm.p"], data["Rm.e"] * data["Rm.f"], rtol=1e-12, atol=1e-15)
+
+
+def test_simulate_csv_output_is_atomic_on_failure(capsys, tmp_path):
+    target = tmp_path / "res.csv"
+    code, _, err = run(capsys, "simulate", REDUCED, "--out", str(target), "--window", "2:3")
+    assert code == 2 and "--window" in err and not target.exists()
+    code, _, _ = run(capsys, "simulate", REDUCED, "--out", str(target), "--t-end", "0.1")
+    assert code == 0
+    header = target.read_text().splitlines()[0].split(",")
+    assert header[0] == "t" and "p_Lm" in header
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".tmp-")]
+
+
+def test_bg_entry_point_runs_as_a_program(tmp_path):
+    """The installed console script, as a user types it."""
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("bondgraph: 1\nelements:\n  X: {type: Q}\n")
+    proc = subprocess.run([sys.executable, "-m", "bondgraph.cli", "check", str(bad)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert f"{bad}:3: element 'X': unknown element type 'Q'" in proc.stderr
+    assert "Traceback" not in proc.stderr

@@ -1,0 +1,92 @@
+"""Continuous simulation against analytic and independent references, with energy balance."""
+import os
+
+import numpy as np
+import pytest
+import sympy as sp
+from scipy.integrate import solve_ivp
+
+from bondgraph import Model, compile_model, load, simulate
+from tests.reference import knee as ref
+
+MODELS = os.path.join(os.path.dirname(__file__), "..", "models")
+ENERGY_RTOL = 1e-8
+
+
+def assert_energy_balance(res, rtol=ENERGY_RTOL):
+    led = res.ledger
+    assert led.scale > 0
+    assert abs(led.residual) <= rtol * led.scale, led.as_dict()
+
+
+@pytest.mark.parametrize("method", ["Radau", "BDF", "LSODA"])
+@pytest.mark.parametrize("theta", [0.2, 0.852, 1.4])
+def test_reduced_knee_constant_inputs_matches_matrix_exponential(method, theta):
+    V, tau, i0, w0 = 3.0, 12.0, 0.5, -1.0
+    over = {"theta_k": theta, "V": V, "tau_ext": tau, "i0": i0, "omega0": w0}
+    res = simulate(load(os.path.join(MODELS, "knee_reduced.yaml")), 0.5, overrides=over,
+                   method=method, n_samples=201)
+    p = {**ref.TABLE_I, **ref.reduced_parameters_numeric(theta)}
+    # eqs. 9-10 as a linear system in (i, omega), written independently of the compiler
+    A = np.array([[-p["Rm"] / p["Lm"], -p["keq"] / p["Lm"]],
+                  [p["keq"] / p["Jeq"], -p["beq"] / p["Jeq"]]])
+    b = np.array([V / p["Lm"], tau / p["Jeq"]])
+    want = ref.affine_solution(A, b, np.array([i0, w0]), res.t)
+    tol = 1e-6 if method != "LSODA" else 1e-5
+    np.testing.assert_allclose(res["Lm.f"], want[:, 0], rtol=tol, atol=tol * 10)
+    np.testing.assert_allclose(res["Jeq.f"], want[:, 1], rtol=tol, atol=tol)
+    assert_energy_balance(res, 1e-7 if method == "LSODA" else ENERGY_RTOL)
+
+
+def lagrange_rhs():
+    """Independent reference ODE: Lagrange's equations of Fig. 2, lambdified."""
+    s = ref.paper_symbols()
+    didt, dwdt = ref.lagrange_full_knee(s)
+    args = (s.theta_k, s.omega, s.i, s.V, s.tau_ext, *[getattr(s, k) for k in ref.TABLE_I])
+    f = sp.lambdify(args, [s.omega, dwdt, didt], "numpy")
+    return lambda t, y, V, tau, P: f(y[0], y[1], y[2], V, tau, *P)
+
+
+@pytest.mark.parametrize("V,tau,theta0", [(0.0, 10.0, 0.3), (6.0, -4.0, 1.0)])
+def test_full_knee_matches_independent_lagrange_integration(V, tau, theta0):
+    over = {"V": V, "tau_ext": tau, "theta0": theta0}
+    res = simulate(load(os.path.join(MODELS, "knee_full.yaml")), 0.4, overrides=over,
+                   n_samples=81)
+    f = lagrange_rhs()
+    P = list(ref.TABLE_I.values())
+    sol = solve_ivp(f, (0, 0.4), [theta0, 0.0, 0.0], args=(V, tau, P), method="Radau",
+                    rtol=1e-11, atol=1e-13, t_eval=res.t)
+    np.testing.assert_allclose(res["theta_k"], sol.y[0], rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(res["Jk.f"], sol.y[1], rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(res["Lm.f"], sol.y[2], rtol=1e-6, atol=1e-7)
+    assert_energy_balance(res)
+
+
+def test_nonlinear_elements_energy_balance_and_steady_state():
+    """R with a tanh law charging a C with e = k q^3: q(inf) = (E/k)^(1/3)."""
+    m = Model("nl"); m.parameters(E=2.0, R0=5.0, f0=0.5, k=2.0)
+    m.Se("E", "E"); m.junction1("j"); m.R("R", law="e = R0*tanh(f/f0)")
+    m.C("C", law="e = k*q^3")
+    m.bonds("E -> j", "j -> R", "j -> C")
+    res = simulate(m.spec(), 60.0)
+    assert res["q_C"][-1] == pytest.approx((2.0 / 2.0) ** (1 / 3), rel=1e-6)
+    assert_energy_balance(res)
+
+
+def test_new_parameter_values_do_not_rederive():
+    spec = load(os.path.join(MODELS, "knee_full.yaml"))
+    first = compile_model(spec)
+    again = compile_model(spec.with_parameters({"Rm": 2.0, "theta0": 1.0}))
+    assert again.equations is first.equations and again.code is first.code
+    assert again.compile_seconds == 0.0
+
+
+def test_window_ledger_and_means():
+    res = simulate(load(os.path.join(MODELS, "knee_reduced.yaml")), 1.0, window=(0.25, 0.75))
+    led = res.ledger_over((0.25, 0.75))
+    assert (led.t0, led.t1) == (0.25, 0.75)
+    assert abs(led.residual) <= ENERGY_RTOL * led.scale
+    # the whole-run ledger is the sum of its parts
+    a, b, c = (res.ledger_over(w) for w in [(0.0, 0.25), (0.25, 0.75), (0.75, 1.0)])
+    assert a.total_supplied + b.total_supplied + c.total_supplied == \
+        pytest.approx(res.ledger.total_supplied, rel=1e-12)
