@@ -131,7 +131,8 @@ def cmd_simulate(args, out) -> int:
         raise ModelError(f"--out {args.out}: must end in .csv or .npz")
     if window is not None and window[1] > args.t_end:
         raise ModelError(f"--window {args.window}: ends after --t-end {args.t_end}")
-    res = simulate(spec, args.t_end, window=window, method=args.method)
+    res = simulate(spec, args.t_end, window=window, method=args.method, solver=args.solver,
+                   n_samples=None if spec.switches else 2001)
     if args.out:
         res.to_file(args.out)
     if args.json:
@@ -142,6 +143,15 @@ def cmd_simulate(args, out) -> int:
         for name in res.signals:
             if "[" not in name and "." not in name:
                 out.write(f"  {name:<12} final {res[name][-1]: .6g}\n")
+        if spec.switches:
+            st = res.stats
+            out.write(f"  engine {st['engine']}: {st['n_mode_switches']} mode switches, "
+                      f"{st['n_events_located']} events located, {st['n_modes_derived']} modes "
+                      f"derived, solve {st['solve_seconds']:.3g} s\n")
+        eff = res.summary(window).get("efficiency")
+        if eff and eff["efficiency"] is not None:
+            out.write(f"  efficiency: {eff['efficiency']:.4f} (energy into {eff['stored_in']} "
+                      f"over energy from {eff['supplied_by']})\n")
         out.write(f"energy over [{led.t0:g}, {led.t1:g}] s: supplied {led.total_supplied:.6g}, "
                   f"dissipated {led.total_dissipated:.6g}, stored {led.total_stored:+.6g}, "
                   f"residual {led.residual:.3g}\n")
@@ -165,7 +175,10 @@ def _parser():
     s.add_argument("--window", metavar="T0:T1")
     s.add_argument("--out", metavar="FILE.csv|FILE.npz")
     s.add_argument("--json", action="store_true")
-    s.add_argument("--method", choices=("Radau", "BDF", "LSODA"), default="Radau")
+    s.add_argument("--method", choices=("Radau", "BDF", "LSODA"), default="Radau",
+                   help="stiff integrator")
+    s.add_argument("--solver", choices=("auto", "exact", "stiff"), default="auto",
+                   help="switched models: exact piecewise-affine or stiff engine")
     return ap
 
 

@@ -30,7 +30,37 @@ import sympy as sp
 from .equations import T, ModeEquations
 from .errors import ModelError
 
-__all__ = ["ModeCode", "generate"]
+__all__ = ["ModeCode", "ParameterTable", "generate"]
+
+
+@dataclass(frozen=True)
+class ParameterTable:
+    """Numeric parameter vector of a model: defaults, overrides, derived values."""
+
+    names: tuple[str, ...]
+    symbols: tuple
+    defaults: Mapping[str, float]
+    derived: tuple
+
+    @classmethod
+    def of(cls, parameters) -> "ParameterTable":
+        syms = [p.symbol for p in parameters]
+        derived = tuple((p.name, sp.lambdify((syms,), p.definition, "numpy"))
+                        for p in _order_derived(parameters))
+        return cls(tuple(p.name for p in parameters), tuple(syms),
+                   {p.name: p.value for p in parameters if p.value is not None}, derived)
+
+    def vector(self, overrides: Mapping[str, float] | None = None) -> np.ndarray:
+        """Defaults, then overrides, then derived parameters in dependency order."""
+        overrides = dict(overrides or {})
+        unknown = set(overrides) - set(self.names)
+        if unknown:
+            raise ModelError(f"no parameter named {', '.join(sorted(unknown))}")
+        vals = {**self.defaults, **{k: float(v) for k, v in overrides.items()}}
+        for name, fn in self.derived:
+            if name not in overrides:
+                vals[name] = float(fn([vals.get(n, np.nan) for n in self.names]))
+        return np.array([vals[n] for n in self.names], dtype=float)
 
 
 @dataclass(frozen=True)
@@ -57,23 +87,11 @@ class ModeCode:
     inputs: Callable
     observed_fn: Callable
     _initial: Callable
-    _defaults: Mapping[str, float]
-    _derived: tuple
+    parameters: ParameterTable
 
     def parameter_vector(self, overrides: Mapping[str, float] | None = None) -> np.ndarray:
-        """Numeric parameter vector: defaults, then overrides, then derived values.
-
-        Derived parameters are evaluated in dependency order unless overridden.
-        """
-        overrides = dict(overrides or {})
-        unknown = set(overrides) - set(self.parameter_names)
-        if unknown:
-            raise ModelError(f"no parameter named {', '.join(sorted(unknown))}")
-        vals = {**self._defaults, **{k: float(v) for k, v in overrides.items()}}
-        for name, fn in self._derived:
-            if name not in overrides:
-                vals[name] = float(fn([vals.get(n, np.nan) for n in self.parameter_names]))
-        return np.array([vals[n] for n in self.parameter_names], dtype=float)
+        """Numeric parameter vector; see :meth:`ParameterTable.vector`."""
+        return self.parameters.vector(overrides)
 
     def initial_state(self, p: np.ndarray) -> np.ndarray:
         x0 = np.asarray(self._initial(p), dtype=float).ravel()
@@ -129,9 +147,6 @@ def generate(eq: ModeEquations) -> ModeCode:
     names = tuple(eq.observed)
     obs_f = sp.lambdify(args, [eq.observed[k] for k in names], "numpy", cse=True)
     x0_f = sp.lambdify((psyms,), [s.initial for s in eq.states] or [0], "numpy")
-    defaults = {p.name: p.value for p in params if p.value is not None}
-    derived = tuple((p.name, sp.lambdify((psyms,), p.definition, "numpy"))
-                    for p in _order_derived(params))
     nu = len(u)
 
     def rhs(t, xa, uu, p):
@@ -151,4 +166,4 @@ def generate(eq: ModeEquations) -> ModeCode:
 
     return ModeCode(eq, n, tuple(s.name for s in eq.states) +
                     tuple(f"E[{k}]" for k, _ in ledger), ledger, pnames, names, rhs, jac,
-                    inputs, obs_f, initial, defaults, derived)
+                    inputs, obs_f, initial, ParameterTable.of(params))

@@ -100,6 +100,10 @@ class ModeEquations:
     derivative_storages: tuple[str, ...] = ()
     algebraic_loops: tuple[tuple[str, ...], ...] = ()
     constraints: Mapping[str, sp.Expr] = field(default_factory=dict)
+    #: derivative-causality storages: name -> (own state symbol, its value, its rate)
+    dependent: Mapping[str, tuple] = field(default_factory=dict)
+    #: every storage: name -> (own state symbol, stored energy in it, initial value)
+    energy_functions: Mapping[str, tuple] = field(default_factory=dict)
 
     @property
     def x(self):
@@ -160,6 +164,7 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
     assign: dict[sp.Symbol, tuple[sp.Expr, str]] = {}
     states, xdot, psi, dsym = [], {}, {}, {}
     inputs, supplies, dissipators, storages, elem_vars = [], {}, {}, {}, {}
+    energy_fns, dep_state = {}, {}
 
     def put(var, expr, who):
         assign[var] = (sp.sympify(expr), who)
@@ -218,6 +223,7 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
                                           element=el.name)
             energy = sp.integrate(law, (x, 0, x)) if el.law is not None else x**2 / (2 * k)
             initial = nm.parse(el.initial, el) if el.initial else sp.Integer(0)
+            energy_fns[el.name] = (x, energy, initial)
             if causality.storage[el.name] is StorageCausality.INTEGRAL:
                 states.append(State(x.name, x, el.name, qty, initial))
                 put(flow_like, (s if el.type == "I" else 1) * law, el.name)
@@ -227,6 +233,7 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
                 x_of_own = _solve_state(law, x, own, el)
                 D = sp.Dummy(f"d{x.name}")
                 dsym[el.name] = D
+                dep_state[el.name] = x
                 psi[el.name] = x_of_own
                 put(conj, (1 if el.type == "I" else s) * D, el.name)
                 storages[el.name] = energy.xreplace({x: x_of_own})
@@ -320,7 +327,10 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
         storages=MappingProxyType({k: final(v) for k, v in storages.items()}),
         causality=causality, derivative_storages=tuple(dsym),
         algebraic_loops=tuple(loops),
-        constraints=MappingProxyType({k: final(v) for k, v in psi.items()}))
+        constraints=MappingProxyType({k: final(v) for k, v in psi.items()}),
+        dependent=MappingProxyType({k: (dep_state[k], final(psi[k]), Dval[dsym[k]])
+                                    for k in dsym}),
+        energy_functions=MappingProxyType(energy_fns))
 
 
 def _parameters(spec, nm) -> tuple[Parameter, ...]:

@@ -104,6 +104,8 @@ class ModelSpec:
     switches: tuple[SwitchSpec, ...] = ()
     file: str = "<dsl>"
     description: str = ""
+    #: (storage, source): report energy into the storage over energy from the source
+    efficiency: tuple[str, str] | None = None
 
     def element(self, name: str) -> ElementSpec:
         for e in self.elements:

@@ -49,6 +49,7 @@ class SimResult:
     message: str = ""
     mode: np.ndarray | None = None
     ledger_fn: object = field(default=None, repr=False, compare=False)
+    efficiency_of: tuple[str, str] | None = None
 
     def __getitem__(self, name: str) -> np.ndarray:
         try:
@@ -80,7 +81,7 @@ class SimResult:
         """JSON-ready summary: final values and window means of every signal."""
         window = window or (float(self.t[0]), float(self.t[-1]))
         led = self.ledger_over(window) if self.ledger_fn is not None else self.ledger
-        return {
+        out = {
             "success": self.success, "message": self.message,
             "t_end": float(self.t[-1]), "window": list(map(float, window)),
             "final": {k: _num(v[-1]) for k, v in self.signals.items()},
@@ -88,6 +89,13 @@ class SimResult:
             "energy": led.as_dict() if led is not None else None,
             "stats": dict(self.stats),
         }
+        if self.efficiency_of is not None and led is not None:
+            store, source = self.efficiency_of
+            e_in, e_stored = led.supplied.get(source, 0.0), led.stored.get(store, 0.0)
+            out["efficiency"] = {"stored_in": store, "supplied_by": source,
+                                 "energy_in": e_in, "energy_stored": e_stored,
+                                 "efficiency": e_stored / e_in if e_in else None}
+        return out
 
     def to_file(self, path: str) -> None:
         """Write signals to ``.csv`` or ``.npz``, atomically."""

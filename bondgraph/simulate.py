@@ -89,7 +89,8 @@ def compile_model(spec: ModelSpec) -> CompiledModel:
 
 def simulate(spec: ModelSpec, t_end: float, *, overrides: Mapping[str, float] | None = None,
              window=None, method: str = "Radau", rtol: float = 1e-9, atol: float = 1e-11,
-             n_samples: int = 2001, max_step: float = np.inf) -> SimResult:
+             n_samples: int | None = 2001, max_step: float = np.inf,
+             solver: str = "auto") -> SimResult:
     """Integrate ``spec`` from its initial values over ``[0, t_end]``.
 
     Parameters
@@ -100,12 +101,19 @@ def simulate(spec: ModelSpec, t_end: float, *, overrides: Mapping[str, float] | 
     window : (t0, t1), optional; its ends are added to the samples
     method : ``"Radau"``, ``"BDF"`` or ``"LSODA"``
     rtol, atol : solver tolerances
-    n_samples : number of evenly spaced output samples
+    n_samples : number of evenly spaced output samples (switched models: None samples
+        every switching interval)
+    solver : ``"auto"``, ``"exact"`` or ``"stiff"``; models with switches only
 
     Returns
     -------
     SimResult
     """
+    if spec.switches:
+        from .hybrid import simulate_switched
+        return simulate_switched(spec, t_end, overrides=overrides, window=window,
+                                 solver=solver, method=method, rtol=rtol, atol=atol,
+                                 n_samples=n_samples, max_step=max_step)
     compiled = compile_model(spec)
     code = compiled.code
     p = compiled.parameter_vector(overrides)
@@ -136,4 +144,4 @@ def _result(compiled, p, t, X, stats, success=True, status=0, message="", mode=N
         return ledger_from_samples(t, integrals, stored, window, jumps)
 
     return SimResult(t, signals, ledger_fn(), stats, success, status, message, mode,
-                     ledger_fn)
+                     ledger_fn, compiled.spec.efficiency)

@@ -38,7 +38,7 @@ __all__ = ["load", "loads", "FORMAT_VERSION"]
 
 FORMAT_VERSION = 1
 _TOP = {"bondgraph", "name", "description", "parameters", "signals", "elements",
-        "bonds", "switches"}
+        "bonds", "switches", "efficiency"}
 _ELEMENT_KEYS = {"type", "value", "law", "modulus", "initial", "switch", "description"}
 _QUANTITY_KEYS = ("value", "law", "modulus", "initial")
 
@@ -135,8 +135,23 @@ class _Reader:
         if self.errors:
             raise ModelErrors(self.errors)
         desc = sections["description"].value if "description" in sections else ""
+        efficiency = self.efficiency(sections.get("efficiency"))
+        if self.errors:
+            raise ModelErrors(self.errors)
         return ModelSpec(str(name), tuple(params.values()), tuple(elements), tuple(bonds),
-                         tuple(signals), tuple(switches), file=self.file, description=str(desc))
+                         tuple(signals), tuple(switches), file=self.file, description=str(desc),
+                         efficiency=efficiency)
+
+    def efficiency(self, node):
+        if node is None:
+            return None
+        f = {k: v.value for k, _, v in self.mapping(node, "efficiency")
+             if isinstance(v, yaml.ScalarNode)}
+        if set(f) != {"stored_in", "supplied_by"}:
+            self.fail("efficiency needs exactly 'stored_in: <storage>' and "
+                      "'supplied_by: <source>'", node)
+            return None
+        return (f["stored_in"], f["supplied_by"])
 
     def parameters(self, node) -> dict:
         out = {}
