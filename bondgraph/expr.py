@@ -13,13 +13,6 @@ Grammar, loosest binding first::
 
 So ``-x^2`` is ``-(x^2)`` and ``2^3^2`` is ``2^9``. The ``MAX_*`` constants
 bound the work an expression can cause; each breach is an `ExpressionError`.
-
-Examples
---------
->>> import sympy
->>> x = sympy.Symbol("x")
->>> parse_expression("-x^2 + 2*sin(pi/2)", {"x": x})
-2 - x**2
 """
 from __future__ import annotations
 
@@ -40,7 +33,7 @@ MAX_DEPTH = 100         # nested parentheses, calls, signs and exponents
 MAX_DIGITS = 4300       # characters in one number (Python's int-from-str limit)
 MAX_EXPONENT = 1000     # |numeric exponent|, whatever the base
 MAX_LOG10 = 308         # |log10| of numbers and numeric powers: double range
-MAX_LATTICE_ARGS = 16   # min/max operands after flattening (sympy is superquadratic)
+MAX_LATTICE_ARGS = 8    # min/max operands after flattening (sympy is superquadratic)
 
 FUNCTIONS: Mapping[str, tuple] = MappingProxyType({
     "sin": (sympy.sin, 1, 1), "cos": (sympy.cos, 1, 1), "tan": (sympy.tan, 1, 1),
