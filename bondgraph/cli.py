@@ -14,6 +14,7 @@ import argparse
 import json
 import os
 import sys
+import warnings
 
 import numpy as np
 import sympy as sp
@@ -131,8 +132,12 @@ def cmd_simulate(args, out) -> int:
         raise ModelError(f"--out {args.out}: must end in .csv or .npz")
     if window is not None and window[1] > args.t_end:
         raise ModelError(f"--window {args.window}: ends after --t-end {args.t_end}")
-    res = simulate(spec, args.t_end, window=window, method=args.method, solver=args.solver,
-                   n_samples=None if spec.switches else 2001)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = simulate(spec, args.t_end, window=window, method=args.method,
+                       solver=args.solver, n_samples=None if spec.switches else 2001)
+    for w in caught:
+        print(f"bg simulate: warning: {w.message}", file=sys.stderr)
     if args.out:
         res.to_file(args.out)
     if args.json:

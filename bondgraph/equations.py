@@ -19,7 +19,7 @@ Examples
 >>> eq = derive(m.spec())
 >>> eq.rhs[0]
 V - R*p_L/L
->>> eq.observed["R.p"]
+>>> sp.expand(eq.observed["R.p"])
 R*p_L**2/L**2
 """
 from __future__ import annotations
@@ -34,7 +34,7 @@ import sympy as sp
 from .causality import Causality, StorageCausality, assign_causality
 from .elements import Role
 from .errors import AlgebraicLoopError, DerivationError, ModelError
-from .expr import parse_assignment, parse_expression
+from .expr import names_in, parse_assignment, parse_expression
 from .graph import TIME, BondGraph, build_graph
 from .model import ModelSpec
 
@@ -117,7 +117,7 @@ class ModeEquations:
         """Replace derived parameters by their definitions, recursively."""
         defs = {p.symbol: p.definition for p in self.parameters if p.definition is not None}
         for _ in range(len(defs) + 1):
-            new = sp.sympify(expr).xreplace(defs)
+            new = _expr(expr).xreplace(defs)
             if new == expr:
                 break
             expr = new
@@ -137,7 +137,8 @@ class _Names:
         self.params = {p.name: sym(p.name) for p in spec.parameters}
         self.signals = {s.name: sym(s.name) for s in spec.signals}
         self.inputs = {e.name: sym(e.name) for e in spec.elements
-                       if bg.etype(e.name).role is Role.SOURCE}
+                       if bg.etype(e.name).role is Role.SOURCE
+                       and not (set(names_in(e.value)) & {s.name for s in spec.signals})}
 
     def parse(self, text, el, extra=None):
         names = {**self.params, **self.signals, TIME: T, **(extra or {})}
@@ -167,7 +168,7 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
     energy_fns, dep_state = {}, {}
 
     def put(var, expr, who):
-        assign[var] = (sp.sympify(expr), who)
+        assign[var] = (_expr(expr), who)
 
     for el in spec.elements:
         et = bg.etype(el.name)
@@ -178,13 +179,12 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
             e, f = E_[b], s * F_[b]
             elem_vars[el.name] = (e, f if et.role is not Role.SOURCE else -f)
         if et.role is Role.SOURCE:
-            u = nm.inputs[el.name]
             value = nm.parse(el.value, el)
-            if value.has(*nm.signals.values()):
-                raise ModelError("a source's value may depend on t and parameters only "
-                                 "(use a modulated element for state dependence)",
-                                 source=el.source, element=el.name)
-            inputs.append(Input(el.name, u, el.type, value))
+            if nm.signals and value.has(*nm.signals.values()):
+                u = value                  # modulated source: part of the equations
+            else:
+                u = nm.inputs[el.name]
+                inputs.append(Input(el.name, u, el.type, value))
             if el.type == "Se":
                 put(E_[b], u, el.name)
             else:
@@ -255,7 +255,7 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
 
     loops = []
     values = _solve_assignments(assign, loops)
-    sub = lambda ex: sp.sympify(ex).xreplace(values)  # noqa: E731
+    sub = lambda ex: _expr(ex).xreplace(values)  # noqa: E731
     x_list = [st.symbol for st in states]
     for sig in spec.signals:
         target = bg.element(sig.integral_of)
@@ -298,7 +298,7 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
         Dval = {D: (J * rhs + w)[i] for i, D in enumerate(Ds)}
     else:
         Emat, fvec, rhs, Dval = sp.eye(len(x_list)), G, G, {}
-    final = lambda ex: sp.sympify(sub(ex)).xreplace(Dval)  # noqa: E731
+    final = lambda ex: sub(ex).xreplace(Dval)  # noqa: E731
 
     observed = {}
     for b in bg.graph.graph["bond_order"]:
@@ -307,10 +307,11 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
     for name, ev in elem_vars.items():
         if len(ev) == 2:
             observed[f"{name}.e"], observed[f"{name}.f"] = final(ev[0]), final(ev[1])
-            observed[f"{name}.p"] = sp.expand(observed[f"{name}.e"] * observed[f"{name}.f"])
+            observed[f"{name}.p"] = observed[f"{name}.e"] * observed[f"{name}.f"]
         else:
             for key, v in zip(("e1", "f1", "e2", "f2"), ev):
                 observed[f"{name}.{key}"] = final(v)
+            observed[f"{name}.p"] = observed[f"{name}.e1"] * observed[f"{name}.f1"]
     for el in spec.elements:
         if el.type in ("0", "1"):
             b0 = bg.bonds_of(el.name)[0][0]
@@ -331,6 +332,15 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
         dependent=MappingProxyType({k: (dep_state[k], final(psi[k]), Dval[dsym[k]])
                                     for k in dsym}),
         energy_functions=MappingProxyType(energy_fns))
+
+
+def _expr(value) -> sp.Expr:
+    """A sympy expression from an internal value; never from text (that is expr.py's job)."""
+    if isinstance(value, sp.Basic):
+        return value
+    if isinstance(value, int) and not isinstance(value, bool):
+        return sp.Integer(value)
+    raise TypeError(f"internal error: {type(value).__name__} where an expression was expected")
 
 
 def _parameters(spec, nm) -> tuple[Parameter, ...]:

@@ -17,6 +17,7 @@ Examples
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 
 import networkx as nx
@@ -29,6 +30,7 @@ from .model import ModelSpec
 __all__ = ["BondGraph", "build_graph", "TIME"]
 
 TIME = "t"
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
 
 @dataclass(frozen=True)
@@ -78,6 +80,9 @@ def build_graph(spec: ModelSpec) -> BondGraph:
                                      source=e.source, element=e.name))
             continue
         elements[e.name] = e
+        if not _IDENT.match(e.name) or e.name == TIME:
+            errors.append(ModelError("element names must be identifiers (letters, digits, _) "
+                                     f"other than '{TIME}'", source=e.source, element=e.name))
         if e.type not in ELEMENT_TYPES:
             errors.append(ModelError(f"unknown element type '{e.type}' (known: "
                                      f"{', '.join(ELEMENT_TYPES)})", source=e.source,
@@ -92,6 +97,9 @@ def build_graph(spec: ModelSpec) -> BondGraph:
                                      f"unknown element '{n}'", source=b.source, element=n))
         if b.name in order:
             errors.append(ModelError(f"duplicate bond name '{b.name}'", source=b.source))
+        if not _IDENT.match(b.name):
+            errors.append(ModelError(f"bond name '{b.name}' must be an identifier",
+                                     source=b.source))
         if b.tail == b.head and not bad:
             errors.append(ModelError(f"bond '{b.name}' connects '{b.tail}' to itself",
                                      source=b.source, element=b.tail))

@@ -72,7 +72,7 @@ def hybrid_system(sm: SwitchedModel, p: np.ndarray) -> solvers.HybridSystem:
             lambda t, x, f=mf.rhs: np.asarray(f(t, x[:n], u_at(t), p), float).ravel(),
             lambda t, x, f=mf.jac: np.asarray(f(t, x[:n], u_at(t), p), float).reshape(N, N),
             tuple(guards),
-            affine=None if mf.affine is None else mf.affine(u0, p),
+            affine=None if mf.affine is None else _affine(mf, u0, p, n),
             quadratic=None if mf.quadratic is None else mf.quadratic(u0, p))
 
     def reset(old, new, t, x):
@@ -94,6 +94,11 @@ def hybrid_system(sm: SwitchedModel, p: np.ndarray) -> solvers.HybridSystem:
                                 mode=mode, schedule=sm.schedule(p), reset=reset,
                                 reset_affine=reset_affine,
                                 switch_names=list(sm.switch_names))
+
+
+def _affine(mf, u, p, n):
+    A, b = mf.affine(u, p)
+    return np.asarray(A, float).reshape(n, n), np.asarray(b, float).reshape(n)
 
 
 def simulate_switched(spec, t_end: float, *, overrides: Mapping[str, float] | None = None,
@@ -138,8 +143,8 @@ def simulate_switched(spec, t_end: float, *, overrides: Mapping[str, float] | No
     signals.update({f"E[{el}]": X[len(sm.x) + k] for k, (el, _) in enumerate(sm.ledger)})
     signals.update(_observe(sm, out.modes, mode_index, t, X, p))
     jumps = _jump_energy(sm, out.resets, t, p)
-    if jumps:
-        total = sum(float(v[-1]) for v in jumps.values())
+    total = sum(float(v[-1]) for v in jumps.values())
+    if jumps and abs(total) > 1e-12 * max(1.0, float(np.max(np.abs(X[:len(sm.x)])))):
         warnings.warn(f"{len(out.resets)} state jump(s) at mode changes removed "
                       f"{total:.6g} J of stored energy (booked under ledger 'jumps')",
                       JumpWarning, stacklevel=2)
@@ -153,6 +158,8 @@ def simulate_switched(spec, t_end: float, *, overrides: Mapping[str, float] | No
              "njev": int(out.njev), "n_mode_switches": int(out.n_mode_switches),
              "n_events_located": int(out.n_events_located),
              "n_modes_derived": int(sm.modes_derived), "n_resets": len(out.resets),
+             "modes": [{"mode": sm.describe(k), "affine": sm.mode(k).affine is not None,
+                        "from_cache": sm.mode(k).from_cache} for k in out.modes],
              "compile_seconds": compile_seconds + derive_seconds,
              "solve_seconds": float(out.solve_seconds)}
     return SimResult(t, signals, ledger_fn(), stats, bool(out.success), int(out.status),
@@ -200,10 +207,7 @@ def _jump_energy(sm, resets, t, p) -> dict:
     """Cumulative stored energy removed by resets, per transition label."""
     if len(resets) == 0:
         return {}
-    import sympy as sp
-    H = sp.lambdify((list(sm.x), list(sm.table.symbols)),
-                    sum(e for _, e, _ in sm.mode(resets[0].new_key).equations
-                        .energy_functions.values()), "numpy")
+    H = sm.mode(resets[0].new_key).energy
     n = len(sm.x)
     acc = {}
     for rec in resets:

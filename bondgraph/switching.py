@@ -32,9 +32,10 @@ import numpy as np
 import sympy as sp
 
 from .causality import assign_causality
+from .cache import ModeCache
 from .codegen import ParameterTable
 from .elements import Role
-from .equations import T, ModeEquations, _Names, _parameters, derive_mode, sym
+from .equations import T, _Names, _parameters, derive_mode, sym
 from .errors import CausalityConflict, DerivationError, ModelError, ModelErrors
 from .expr import parse_expression
 from .graph import build_graph
@@ -48,7 +49,7 @@ class ModeFunctions:
     """Numeric functions of one mode, all of ``(t, x, u, p)`` over the global state."""
 
     key: tuple
-    equations: ModeEquations
+    energy: Callable                 # (x, p) -> total stored energy
     rhs: Callable
     jac: Callable
     affine: Callable | None          # (u, p) -> (A, b)
@@ -59,6 +60,7 @@ class ModeFunctions:
     observed: Callable
     observed_names: tuple
     derive_seconds: float
+    from_cache: bool = False
 
 
 class SwitchedModel:
@@ -98,12 +100,15 @@ class SwitchedModel:
         self.state_names = tuple(s.name for s in self.x)
         self.supply_names = tuple(e.name for e in spec.elements
                                   if self.bg.etype(e.name).role is Role.SOURCE)
+        self.input_names = tuple(k for k in self.supply_names if k in names.inputs)
         self.dissipator_names = tuple(e.name for e in spec.elements
                                       if self.bg.etype(e.name).role is Role.RESISTOR)
         self.ledger = tuple([(k, "supplied") for k in self.supply_names] +
                             [(k, "dissipated") for k in self.dissipator_names])
-        self.u = tuple(names.inputs[k] for k in self.supply_names)
+        self.u = tuple(names.inputs[k] for k in self.input_names)
         self._modes: dict[tuple, ModeFunctions] = {}
+        from .simulate import structure_key
+        self.cache = ModeCache(structure_key(spec))
         self._init_fns()
 
     # -- validation -----------------------------------------------------------
@@ -143,7 +148,7 @@ class SwitchedModel:
             x0.append(self.names.parse(s.initial, s) if s.initial else sp.Integer(0))
         self._x0 = sp.lambdify((syms,), x0 or [0], "numpy")
         inputs = []
-        for k in self.supply_names:
+        for k in self.input_names:
             el = self.bg.element(k)
             inputs.append(self.names.parse(el.value, el))
         self._input_exprs = inputs
@@ -198,6 +203,16 @@ class SwitchedModel:
 
     def _derive(self, key) -> ModeFunctions:
         t0 = time.perf_counter()
+        cached = self.cache.load(key)
+        if cached is None:
+            funcs, meta = self._symbolic(key)
+            self.cache.store(key, funcs, meta)
+        else:
+            funcs, meta = cached
+        return _assemble(key, funcs, meta, time.perf_counter() - t0, cached is not None)
+
+    def _symbolic(self, key):
+        """Derive one mode and lambdify everything the solver needs."""
         modemap = dict(zip(self.switch_names, key))
         try:
             causality = assign_causality(self.bg, modemap)
@@ -217,87 +232,107 @@ class SwitchedModel:
         hidden = [sp.Dummy(s.name) if s in set(u) else s for s in ps]
         args = (T, x, u, hidden)
         n, m = len(x), len(powers)
-        f = sp.Matrix(rates + powers)
-        Jx = f.jacobian(x) if n else sp.zeros(n + m, 0)
-        jac_f = sp.lambdify(args, Jx.row_join(sp.zeros(n + m, m)), "numpy", cse=True)
-        rhs_f = sp.lambdify(args, f, "numpy", cse=True)
+        zero = {s: 0 for s in x}
         varying = self.time_varying_inputs
 
         def constant(e):
             return not (e.has(T) or e.has(*x) or (varying and e.has(*varying)))
 
-        A = sp.Matrix(rates).jacobian(x) if n else sp.zeros(0, 0)
-        b = sp.Matrix(rates).xreplace({s: 0 for s in x})
-        affine = None
-        if all(constant(e) for e in list(A) + list(b)):
-            affine_f = sp.lambdify((u, hidden), [A, b], "numpy", cse=True)
-            affine = lambda uu, p: tuple(np.asarray(v, float) for v in affine_f(uu, p))  # noqa
-        quadratic = None
-        if affine is not None and n:
-            Qs, Ls, cs = [], [], []
-            for P in powers:
-                H = sp.hessian(P, x)
-                grad = sp.Matrix([P]).jacobian(x).xreplace({s: 0 for s in x})
-                c0 = P.xreplace({s: 0 for s in x})
-                Qs.append(H / 2)
-                Ls.append(grad)
-                cs.append(c0)
-            if all(constant(e) for e in [*sum((list(q) for q in Qs), []),
-                                         *sum((list(v) for v in Ls), []), *cs]):
-                q_f = sp.lambdify((u, hidden), [Qs, Ls, cs], "numpy", cse=True)
+        def fn(a, expr, cse=True):
+            return sp.lambdify(a, expr, "numpy", cse=cse)
 
-                def quadratic(uu, p, q_f=q_f, n=n, m=m):
-                    Q, L, c = q_f(uu, p)
-                    return (np.asarray(Q, float).reshape(m, n, n),
-                            np.asarray(L, float).reshape(m, n), np.asarray(c, float).reshape(m))
-        guards = tuple(self._guard(i, key, eq, args, constant)
-                       for i, w in enumerate(self.spec.switches) if w.kind == "diode")
-        reset = reset_affine = None
+        f = sp.Matrix(rates + powers)
+        Jx = f.jacobian(x) if n else sp.zeros(n + m, 0)
+        funcs = {"rhs": fn(args, f), "jac": fn(args, Jx.row_join(sp.zeros(n + m, m)))}
+        meta = {"n": n, "m": m, "affine": False, "quadratic": False}
+        A = sp.Matrix(rates).jacobian(x) if n else sp.zeros(0, 0)
+        b = sp.Matrix(rates).xreplace(zero)
+        if all(constant(e) for e in list(A) + list(b)):
+            funcs["affine"], meta["affine"] = fn((u, hidden), [A, b]), True
+            Qs = [sp.hessian(P, x) / 2 for P in powers]
+            Ls = [sp.Matrix([P]).jacobian(x).xreplace(zero) for P in powers]
+            cs = [P.xreplace(zero) for P in powers]
+            if n and all(constant(e) for M in Qs + Ls for e in M) and \
+                    all(constant(c) for c in cs):
+                funcs["quadratic"], meta["quadratic"] = fn((u, hidden), [Qs, Ls, cs]), True
+        guards = []
+        for i, w in enumerate(self.spec.switches):
+            if w.kind != "diode":
+                continue
+            (j,) = [e.name for e in self.spec.elements if e.switch == w.name]
+            if key[i]:
+                g, direction = eq.observed[f"{j}.f"], -1
+            else:
+                g = sum((1 if d == "in" else -1) * eq.observed[f"{bd}.e"]
+                        for bd, d in self.bg.bonds_of(j))
+                direction = +1
+            grad = sp.Matrix([g]).jacobian(x) if x else sp.zeros(1, 0)
+            k = len(guards)
+            funcs[f"guard{k}"] = fn(args, g, cse=False)
+            is_affine = all(constant(e) for e in grad) and constant(g.xreplace(zero))
+            if is_affine:
+                funcs[f"guard{k}_c"] = fn((u, hidden), list(grad), cse=False)
+                funcs[f"guard{k}_d"] = fn((u, hidden), g.xreplace(zero), cse=False)
+            guards.append([i, direction, f"{w.name}.{'off' if key[i] else 'on'}", is_affine])
+        meta["guards"] = guards
+        meta["reset_idx"] = None
         if eq.dependent:
             targets = [(self.x.index(sym_), val) for _, (sym_, val, _) in eq.dependent.items()]
-            vals_f = sp.lambdify((T, x, u, hidden), [v for _, v in targets], "numpy")
-            idx = [i for i, _ in targets]
-
-            def reset(xx, uu, p, t=0.0, vals_f=vals_f, idx=idx):
-                out = np.array(xx, dtype=float, copy=True)
-                out[idx] = np.asarray(vals_f(t, out[:n], uu, p), dtype=float)
-                return out
+            meta["reset_idx"] = [i for i, _ in targets]
+            funcs["reset"] = fn(args, [v for _, v in targets], cse=False)
             lin = [sp.Matrix([v]).jacobian(x) for _, v in targets]
-            if all(constant(e) for row in lin for e in row) and \
-                    all(constant(v.xreplace({s: 0 for s in x})) for _, v in targets):
-                rows = sp.lambdify((u, hidden), [[*r] for r in lin], "numpy")
-                offs = sp.lambdify((u, hidden), [v.xreplace({s: 0 for s in x})
-                                                 for _, v in targets], "numpy")
+            offs = [v.xreplace(zero) for _, v in targets]
+            if all(constant(e) for row in lin for e in row) and all(constant(o) for o in offs):
+                funcs["reset_rows"] = fn((u, hidden), [[*r] for r in lin], cse=False)
+                funcs["reset_offs"] = fn((u, hidden), offs, cse=False)
+        names = list(eq.observed)
+        funcs["observed"] = fn(args, [eq.observed[k] for k in names])
+        meta["observed"] = names
+        energy = sum((e for _, e, _ in eq.energy_functions.values()), sp.Integer(0))
+        funcs["energy"] = fn((x, hidden), energy, cse=False)
+        return funcs, meta
 
-                def reset_affine(uu, p, rows=rows, offs=offs, idx=idx):
-                    R = np.eye(n)
-                    r = np.zeros(n)
-                    R[idx] = np.asarray(rows(uu, p), dtype=float).reshape(len(idx), n)
-                    r[idx] = np.asarray(offs(uu, p), dtype=float)
-                    return R, r
-        names = tuple(eq.observed)
-        obs_f = sp.lambdify(args, [eq.observed[k] for k in names], "numpy", cse=True)
-        return ModeFunctions(key, eq, rhs_f, jac_f, affine, quadratic, guards, reset,
-                             reset_affine, obs_f, names, time.perf_counter() - t0)
 
-    def _guard(self, i, key, eq, args, constant):
-        w = self.spec.switches[i]
-        (j,) = [e.name for e in self.spec.elements if e.switch == w.name]
-        if key[i]:
-            g, direction = eq.observed[f"{j}.f"], -1
-        else:
-            g = sum((1 if d == "in" else -1) * eq.observed[f"{b}.e"]
-                    for b, d in self.bg.bonds_of(j))
-            direction = +1
-        x = list(self.x)
-        grad = sp.Matrix([g]).jacobian(x) if x else sp.zeros(1, 0)
-        fun = sp.lambdify(args, g, "numpy")
-        if all(constant(e) for e in grad) and constant(g.xreplace({s: 0 for s in x})):
-            grad_f = sp.lambdify(args[2:], list(grad), "numpy")
-            d_f = sp.lambdify(args[2:], g.xreplace({s: 0 for s in x}), "numpy")
-        else:
-            grad_f = d_f = None
-        return (i, direction, fun, grad_f, d_f, f"{w.name}.{'off' if key[i] else 'on'}")
+def _assemble(key, funcs, meta, seconds, from_cache) -> ModeFunctions:
+    """Wrap a mode's raw functions into the :class:`ModeFunctions` the driver uses."""
+    n, m = meta["n"], meta["m"]
+
+    def arrays(f):
+        return lambda uu, p: tuple(np.asarray(v, float) for v in f(uu, p))
+
+    affine = arrays(funcs["affine"]) if meta["affine"] else None
+    quadratic = None
+    if meta["quadratic"]:
+        q_f = funcs["quadratic"]
+
+        def quadratic(uu, p):
+            Q, L, c = q_f(uu, p)
+            return (np.asarray(Q, float).reshape(m, n, n), np.asarray(L, float).reshape(m, n),
+                    np.asarray(c, float).reshape(m))
+    guards = tuple((i, direction, funcs[f"guard{k}"],
+                    funcs.get(f"guard{k}_c") if aff else None,
+                    funcs.get(f"guard{k}_d") if aff else None, name)
+                   for k, (i, direction, name, aff) in enumerate(meta["guards"]))
+    reset = reset_affine = None
+    idx = meta["reset_idx"]
+    if idx is not None:
+        vals = funcs["reset"]
+
+        def reset(xx, uu, p, t=0.0):
+            out = np.array(xx, dtype=float, copy=True)
+            out[idx] = np.asarray(vals(t, out[:n], uu, p), dtype=float)
+            return out
+        if "reset_rows" in funcs:
+            rows, offs = funcs["reset_rows"], funcs["reset_offs"]
+
+            def reset_affine(uu, p):
+                R, r = np.eye(n), np.zeros(n)
+                R[idx] = np.asarray(rows(uu, p), dtype=float).reshape(len(idx), n)
+                r[idx] = np.asarray(offs(uu, p), dtype=float)
+                return R, r
+    return ModeFunctions(key, funcs["energy"], funcs["rhs"], funcs["jac"], affine, quadratic,
+                         guards, reset, reset_affine, funcs["observed"],
+                         tuple(meta["observed"]), seconds, from_cache)
 
 
 def _edges(part, t0, t1):

@@ -40,7 +40,7 @@ parameters:
   R_d: {value: 0.01, unit: ohm}         # diode on-resistance
   C_uc: {value: 10.0, unit: F}          # ultracapacitor
   V_uc0: {value: 12.0, unit: V}         # its initial voltage
-  R_leak: {value: 1.0e9, unit: ohm}     # off-state leakage, terminal to ground
+  R_leak: {value: 1.0e7, unit: ohm}     # off-state leakage, terminal to ground
   i0: {value: 0.0, unit: A}             # initial coil current
   # eqs. 1, 2, 5-8
   alpha: alpha_o - theta_k
@@ -55,6 +55,8 @@ switches:
   D3: {kind: diode}
   D4: {kind: diode}
 efficiency: {stored_in: Cuc, supplied_by: omega_k}
+signals:
+  charge: {integral_of: coil}         # charge through the motor: exact mean current
 elements:
   # mechanics: the dynamometer imposes the knee speed
   omega_k: {type: Sf, value: omega_k}

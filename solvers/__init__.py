@@ -12,13 +12,18 @@ pwm_schedule
 expm, propagate
     Numba matrix exponential; exact affine step with energy integrals.
 """
-from ._linalg import expm
-from .affine import propagate
-from .continuous import integrate
-from .hybrid import Guard, HybridSystem, Mode, simulate_hybrid
-from .results import ContinuousResult, EventLog, EventRecord, HybridResult, ResetLog, ResetRecord
-from .schedule import pwm_schedule
-from .selection import InconsistentModeError
+from . import _jitcache
+
+_jitcache.refresh()     # before any compiled kernel is loaded from the cache
+
+from ._linalg import expm  # noqa: E402
+from .affine import propagate  # noqa: E402
+from .continuous import integrate  # noqa: E402
+from .hybrid import Guard, HybridSystem, Mode, simulate_hybrid  # noqa: E402
+from .results import (ContinuousResult, EventLog, EventRecord, HybridResult,  # noqa: E402
+                      ResetLog, ResetRecord)
+from .schedule import pwm_schedule  # noqa: E402
+from .selection import InconsistentModeError  # noqa: E402
 
 __all__ = ["simulate_hybrid", "HybridSystem", "Mode", "Guard", "HybridResult", "EventLog",
            "EventRecord", "ResetLog", "ResetRecord", "integrate", "ContinuousResult",

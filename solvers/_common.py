@@ -226,7 +226,7 @@ class EngineOutput:
 
     engine: str
     t: np.ndarray
-    x: np.ndarray                      # (n_samples, N)
+    x: np.ndarray                      # (N, n_samples)
     mode_index: np.ndarray
     mode_masks: list
     ev_t: np.ndarray

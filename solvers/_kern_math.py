@@ -1,25 +1,25 @@
-"""Allocation-free vector kernels on matrices stored flat in table rows (numba).
+"""Allocation-free vector kernels on matrices stored inside one flat array (numba).
 
-The exact engine keeps every per-mode matrix row-major inside one row of a
-2-D table (``A[row, off + i*d + k]``), so the hot loop passes whole tables
-and offsets, never array views: this keeps numba's reference counting out
-of the inner loop.
+All operands live in the float array ``F`` of :mod:`solvers._kern_layout`
+and are addressed by offsets (matrices row-major), so these leaves never
+create array views: numba then needs no reference counting inside the loop.
 
 ``expmv`` computes ``exp(t A) v`` by a truncated Taylor series with
-scaling (``s`` steps of norm <= 1, the number of terms fixed by the
-remainder bound ``|tA/s|^(k+1)/(k+1)! < 2^-53``), in the spirit of
-Al-Mohy & Higham (2011); beyond a norm of ``EXPMV_FALLBACK`` it uses the
-Pade ``expm_nb`` instead.
+scaling (``s`` steps of 1-norm <= 2; terms until the remainder bound
+``|tA/s|^(k+1)/(k+1)! < 2^-53`` or two consecutive terms are negligible),
+in the spirit of Al-Mohy & Higham (2011); beyond a norm of ``EXPMV_FALLBACK`` it switches
+to the Pade exponential ``expm_nb``.
 
 Examples
 --------
 >>> import numpy as np
 >>> from solvers._kern_math import expmv
->>> A = np.array([[0.0, -1.0, 1.0, 0.0]])          # 2x2 rotation generator, row 0
->>> out, w1, w2 = np.empty(2), np.empty(2), np.empty(2)
->>> expmv(A, 0, 0, 2, 1.0, np.pi, np.array([1.0, 0.0]), out, w1, w2)
->>> np.round(out, 12).tolist()
-[-1.0, 0.0]
+>>> F = np.zeros(16)
+>>> F[0:4] = [0.0, -1.0, 1.0, 0.0]        # 2x2 rotation generator at offset 0
+>>> F[4:6] = [1.0, 0.0]                   # v at offset 4
+>>> expmv(F, 0, 2, 1.0, np.pi, 4, 6, 8, 10)
+>>> np.round(F[6:8], 12).tolist() == [-1.0, 0.0]    # out at offset 6
+True
 """
 from __future__ import annotations
 
@@ -32,63 +32,108 @@ from ._linalg import expm_nb
 
 EXPMV_FALLBACK = 16.0
 TAYLOR_TOL = 1.1e-16
+THETA_STEP = 2.0
+_INV = tuple(1.0 / k if k else 0.0 for k in range(64))   # 1/k without divisions
 
 
 @njit(cache=True)
-def mv(A, row, off, d, x, y):
-    """``y[:d] = A[row, off:off+d*d].reshape(d, d) @ x[:d]``."""
+def mv(F, a, d, x, y):
+    """``F[y:y+d] = A @ F[x:x+d]`` with ``A`` (d x d) at ``F[a:]``."""
     for i in range(d):
         s = 0.0
-        base = off + i * d
+        base = a + i * d
         for k in range(d):
-            s += A[row, base + k] * x[k]
-        y[i] = s
+            s += F[base + k] * F[x + k]
+        F[y + i] = s
 
 
 @njit(cache=True)
-def rdot(A, row, off, y, d):
-    """``A[row, off:off+d] @ y[:d]``."""
+def rdot(F, r, y, d):
+    """``F[r:r+d] @ F[y:y+d]``."""
     s = 0.0
     for k in range(d):
-        s += A[row, off + k] * y[k]
+        s += F[r + k] * F[y + k]
     return s
 
 
 @njit(cache=True)
-def expmv(A, row, off, d, nrm, t, v, out, w1, w2):
-    """``out[:d] = exp(t * A_flat) @ v[:d]`` with ``nrm = ||A||_1`` (allocation-free
-    except in the large-norm fallback). ``out`` must not alias ``v``."""
+def copyv(F, src, dst, d):
+    """``F[dst:dst+d] = F[src:src+d]``."""
     for i in range(d):
-        out[i] = v[i]
-    a = nrm * abs(t)
-    if a == 0.0:
-        return
-    if a > EXPMV_FALLBACK:
-        M = np.empty((d, d))
-        for i in range(d):
-            for k in range(d):
-                M[i, k] = A[row, off + i * d + k]
-        P = expm_nb(M, t)
-        for i in range(d):
-            s = 0.0
-            for k in range(d):
-                s += P[i, k] * v[k]
-            out[i] = s
-        return
-    s = int(math.ceil(a))
+        F[dst + i] = F[src + i]
+
+
+@njit(cache=True)
+def _expmv_pade(F, a, d, t, v, out):
+    """Large-norm fallback of ``expmv``: full Pade exponential (allocates)."""
+    M = np.empty((d, d))
+    for i in range(d):
+        for k in range(d):
+            M[i, k] = F[a + i * d + k]
+    P = expm_nb(M, t)
+    for i in range(d):
+        s = 0.0
+        for k in range(d):
+            s += P[i, k] * F[v + k]
+        F[out + i] = s
+
+
+@njit(cache=True)
+def _expmv_taylor(F, a, d, an_total, t, v, out, w1, w2):
+    """Taylor part of ``expmv`` (a call-free leaf).
+
+    ``s`` steps of 1-norm <= ``THETA_STEP``; each sums terms until the
+    a-priori remainder bound is below ``TAYLOR_TOL`` or two consecutive terms
+    are below ``TAYLOR_TOL * |out|_inf`` (early termination).
+    """
+    for i in range(d):
+        F[out + i] = F[v + i]
+    s = int(math.ceil(an_total / THETA_STEP))
     h = t / s
-    an = a / s
+    an = an_total / s
     kmax = 0
     c = 1.0
-    while c * an / (kmax + 1) >= TAYLOR_TOL and kmax < 40:
+    while c * an * _INV[kmax + 1] >= TAYLOR_TOL and kmax < 60:
         kmax += 1
-        c *= an / kmax
+        c *= an * _INV[kmax]
     for _ in range(s):
         for i in range(d):
-            w1[i] = out[i]
+            F[w1 + i] = F[out + i]
+        small = 0
         for k in range(1, kmax + 1):
-            mv(A, row, off, d, w1, w2)
-            f = h / k
+            f = h * _INV[k]
+            tn = 0.0
+            on = 0.0
             for i in range(d):
-                w1[i] = f * w2[i]
-                out[i] += w1[i]
+                acc = 0.0
+                base = a + i * d
+                for q in range(d):
+                    acc += F[base + q] * F[w1 + q]
+                F[w2 + i] = f * acc
+            for i in range(d):
+                F[w1 + i] = F[w2 + i]
+                F[out + i] += F[w2 + i]
+                tn = max(tn, abs(F[w2 + i]))
+                on = max(on, abs(F[out + i]))
+            if tn <= TAYLOR_TOL * on:
+                small += 1
+                if small == 2:
+                    break
+            else:
+                small = 0
+
+
+@njit(cache=True, inline="always")
+def expmv(F, a, d, nrm, t, v, out, w1, w2):
+    """``F[out:out+d] = exp(t A) F[v:v+d]``, ``A`` at ``F[a:]`` with ``nrm = ||A||_1``.
+
+    ``out``, ``w1``, ``w2`` are distinct scratch offsets (``out != v``).
+    """
+    x = nrm * abs(t)
+    if x == 0.0:
+        for i in range(d):
+            F[out + i] = F[v + i]
+    elif x > EXPMV_FALLBACK:
+        _expmv_pade(F, a, d, t, v, out)
+    else:
+        _expmv_taylor(F, a, d, x, t, v, out, w1, w2)

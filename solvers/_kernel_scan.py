@@ -1,141 +1,162 @@
-"""Guard-crossing search on the closed-form affine solution (numba).
+"""Guard-crossing search on the closed-form affine solution (numba, packed ``F``/``I``).
 
 Within an interval of length ``h`` the augmented state is
 ``y(tau) = expm(M tau) y0``. Each guard ``s_j(tau) = dir_j * G0_j . y(tau)``
-is sampled at ``nsub`` equal sub-steps (``nsub`` a power of two, enough
-for a quarter of the fastest oscillation per sub-step) together with its
-exact derivative ``dir_j * G1_j . y``. A crossing is either a sample above
-the threshold or an interior maximum (derivative + then -) that exceeds
-it: the latter catches a guard that goes up through 0 and back within one
-sub-step. Roots and extrema are refined by safeguarded Newton/bisection
-(``rtsafe``) on ``y(tau)`` evaluated exactly, to a few ulps of ``t``.
+is sampled at ``nsub`` equal sub-steps (a power of two, enough for a
+quarter of the fastest oscillation per sub-step) with its exact derivative
+``dir_j * G1_j . y``. A crossing is a sample above the threshold, or an
+interior maximum (derivative + then -) above it: this catches a guard that
+goes up through 0 and back within one sub-step. Roots and extrema are
+refined by safeguarded Newton/bisection (``rtsafe``) on ``y(tau)``
+evaluated exactly (``expmv`` from the sub-step start) to a few ulps of t.
+
+Sub-steps use the cached ``expm(M h/nsub)`` when the interval starts at a
+schedule edge (cache row ``crow >= 0``), else ``expmv``.
 """
 from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
-from ._linalg import copy1, copy2, expm_nb, matmul_nb
+from ._kern_layout import (F_ATOL, F_REL, I_CPE, I_CPG, I_CPH, I_CPS, I_FCF, I_FDA, I_FMF,
+                           I_FSA, I_FTH, I_FW1, I_FW2, I_FYA, I_FYB, I_FYBUF, I_FY0, I_FYS,
+                           I_GS, I_ICI, I_ICNT, I_IMI, I_LC, I_LCI, I_LF, I_LI, I_M,
+                           I_N1, I_NB, I_NEXPM, I_NSUBMIN, I_NW, I_OG, I_OGD, I_OM, I_ONM,
+                           I_OOM, I_S)
+from ._kern_math import copyv, expmv, mv, rdot
+from ._linalg import expm_nb, matmul_nb
 
 EPS = 2.220446049250313e-16
 MAX_SUB = 1024
 
 
 @njit(cache=True)
-def _dot(a, y):
-    s = 0.0
-    for i in range(y.shape[0]):
-        s += a[i] * y[i]
-    return s
+def nsub_for(F, I, mi, h):
+    """Sub-steps for scanning ``h`` in mode ``mi``.
 
-
-@njit(cache=True)
-def eval_y(M, ya, dt, out):
-    """out = expm(M dt) @ ya."""
-    n1 = ya.shape[0]
-    if dt == 0.0:
-        copy1(out, ya, n1, 0, 0)
-        return out
-    P = expm_nb(M, dt)
-    for i in range(n1):
-        s = 0.0
-        for k in range(n1):
-            s += P[i, k] * ya[k]
-        out[i] = s
-    return out
-
-
-@njit(cache=True)
-def rtsafe(M, ya, a, lo, hi, flo, fhi, R0, R1, sgn, target, tol_t, ybuf):
-    """Root of ``f = sgn * R0 . y(tau) - target`` with ``f(lo) <= 0 < f(hi)``.
-
-    ``f' = sgn * R1 . y(tau)``. Newton steps are taken when they stay
-    inside the bracket, bisection otherwise; regula falsi starts it.
-    Returns ``(tau, n_evaluations)``; ``ybuf`` holds ``y(tau)``.
+    With at most 2 dynamic states and a real spectrum a guard is an
+    exponential polynomial whose derivative has at most one real zero, so
+    one sub-step with the end-derivative test finds every crossing (also a
+    double one). Otherwise ``NSUBMIN``, doubled until each sub-step covers
+    at most a quarter period of the fastest oscillation.
     """
+    om = F[I[I_FMF] + mi * I[I_LF] + I[I_OOM]]
+    if om == 0.0 and I[I_N1] <= 3:
+        return 1
+    nsub = I[I_NSUBMIN]
+    need = h * om / (0.5 * math.pi)
+    while nsub < need and nsub < MAX_SUB:
+        nsub *= 2
+    return nsub
+
+
+@njit(cache=True)
+def cache_lookup(F, I, mi, h, nsub, tscale):
+    """F offset of the cache row of ``(mi, h, nsub)``, -1 if absent (a leaf).
+    ``h`` matches to a few ulps of ``t`` (PWM lengths jitter by rounding)."""
+    ci = I[I_ICI] + mi * I[I_LCI]
+    tol = 16.0 * EPS * tscale
+    for s in range(I[ci]):
+        crow = I[I_FCF] + (mi * I[I_S] + s) * I[I_LC]
+        if abs(F[crow] - h) <= tol and I[ci + 2 + s] == nsub:
+            return crow
+    return -1
+
+
+@njit(cache=True)
+def cache_fill(F, I, mi, h, nsub):
+    """Compute and cache the propagators of ``(mi, h)``; returns the cache row.
+
+    The row holds ``h``, ``expm(M h/nsub)`` (+CPS), ``expm(M h)`` (+CPH),
+    ``expm(G h/nsub)`` (+CPG) and the energy rows of ``expm(G h)`` (+CPE);
+    slots are reused round-robin. Pade exponentials (allocating), once per
+    (mode, interval length).
+    """
+    n1, nw, nb, m, S = I[I_N1], I[I_NW], I[I_NB], I[I_M], I[I_S]
+    mb = I[I_FMF] + mi * I[I_LF]
+    ci = I[I_ICI] + mi * I[I_LCI]
+    s = I[ci + 1]
+    crow = I[I_FCF] + (mi * S + s) * I[I_LC]
+    F[crow] = h
+    for which in range(2 if m > 0 else 1):
+        d = n1 if which == 0 else nb
+        off = mb + (I[I_OM] if which == 0 else I[I_OG])
+        A = F[off:off + d * d].copy().reshape((d, d))
+        P = expm_nb(A, h / nsub)
+        I[I_NEXPM] += 1
+        Q = P.copy()
+        tmp = P.copy()
+        q = 1
+        while q < nsub:
+            matmul_nb(Q, Q, tmp)
+            Q, tmp = tmp, Q
+            q *= 2
+        for i in range(d):
+            for k in range(d):
+                if which == 0:
+                    F[crow + I[I_CPS] + i * d + k] = P[i, k]
+                    F[crow + I[I_CPH] + i * d + k] = Q[i, k]
+                else:
+                    F[crow + I[I_CPG] + i * d + k] = P[i, k]
+        if which == 1:
+            for r in range(m):
+                for p in range(nw):
+                    F[crow + I[I_CPE] + r * nw + p] = Q[nw + r, p]
+    I[ci + 2 + s] = nsub
+    I[ci + 1] = (s + 1) % S
+    if I[ci] < S:
+        I[ci] += 1
+    return crow
+
+
+@njit(cache=True, inline="always")
+def rtsafe(F, I, ma, nrm, ya, a, lo, hi, flo, fhi, r0, r1, rabs, sgn, target, tol_t):
+    """Root of ``f = sgn * F[r0:] . y(tau) - target`` with ``f(lo) <= 0 < f(hi)``;
+    ``f' = sgn * F[r1:] . y``, ``y(tau) = exp(M (tau - a)) F[ya:]`` (``M`` at ``ma``).
+
+    Newton inside the bracket, bisection otherwise, regula falsi to start.
+    Stops when the bracket or the Newton step is below ``tol_t`` or ``|f|``
+    is at its rounding level (``F[rabs:]`` bounds the term magnitudes).
+    Returns ``tau``; ``F[ybuf:]`` holds ``y(tau)``.
+    """
+    n1, ybuf, w1, w2 = I[I_N1], I[I_FYBUF], I[I_FW1], I[I_FW2]
     tau = lo - flo * (hi - lo) / (fhi - flo)
     if not (lo < tau < hi):
         tau = 0.5 * (lo + hi)
-    nev = 0
+    # rounding level of f: the term magnitudes at the sub-step start
+    noise = 0.0
+    for k in range(n1):
+        noise += F[rabs + k] * abs(F[ya + k])
+    noise *= 8.0 * EPS
     for _ in range(200):
-        eval_y(M, ya, tau - a, ybuf)
-        nev += 1
-        f = sgn * _dot(R0, ybuf) - target
-        fp = sgn * _dot(R1, ybuf)
+        expmv(F, ma, n1, nrm, tau - a, ya, ybuf, w1, w2)
+        I[I_NEXPM] += 1
+        f = sgn * rdot(F, r0, ybuf, n1) - target
+        fp = sgn * rdot(F, r1, ybuf, n1)
         if f > 0.0:
             hi = tau
         else:
             lo = tau
-        if f == 0.0 or hi - lo <= tol_t:
+        if abs(f) <= noise or hi - lo <= tol_t:
             break
         tn = tau - f / fp if fp != 0.0 else 0.5 * (lo + hi)
-        if not (lo < tn < hi):
-            tn = 0.5 * (lo + hi)
-        if abs(tn - tau) <= 0.25 * tol_t:
-            break
+        if lo <= tn <= hi:
+            if abs(tn - tau) <= 0.25 * tol_t:
+                break                  # Newton step below the time resolution
+            if tn == lo or tn == hi:
+                tn = 0.5 * (lo + hi)
+        else:
+            tn = 0.5 * (lo + hi)       # Newton left the bracket: bisect
         tau = tn
-    return tau, nev
+    return tau
 
 
 @njit(cache=True)
-def props(mi, h, full, tscale, nsub_min, n, m, MT, CT, counters):
-    """Propagators of mode ``mi`` over ``h``: ``(Psub, Ph, PE, nsub)``.
-
-    ``Psub = expm(M h/nsub)``, ``Ph = Psub^nsub = expm(M h)``, ``PE`` the
-    energy rows ``expm(G h)[nw:, :nw]``. Full intervals (starting at a
-    schedule edge) are cached per mode and reused when ``h`` matches to
-    a few ulps of ``t``; ``counters = [n_expm, n_cache_hits]``.
-    """
-    mode_M, mode_G, mode_om = MT[1], MT[2], MT[3]
-    c_h, c_n, c_Psub, c_Ph, c_PE, c_cnt, c_next = CT
-    if full:
-        tol = 16.0 * EPS * tscale
-        for s in range(c_cnt[mi]):
-            if abs(c_h[mi, s] - h) <= tol:
-                counters[1] += 1
-                return c_Psub[mi, s], c_Ph[mi, s], c_PE[mi, s], c_n[mi, s]
-    n1 = n + 1
-    nw = n1 * (n1 + 1) // 2
-    nsub = nsub_min
-    need = h * mode_om[mi] / (0.5 * math.pi)
-    while nsub < need and nsub < MAX_SUB:
-        nsub *= 2
-    M = mode_M[mi]
-    Psub = expm_nb(M, h / nsub)
-    Ph = np.empty((n1, n1))
-    copy2(Ph, Psub, n1, n1, 0, 0)
-    tmp = np.empty((n1, n1))
-    q = 1
-    while q < nsub:
-        matmul_nb(Ph, Ph, tmp)
-        Ph, tmp = tmp, Ph
-        q *= 2
-    PE = np.zeros((m, nw))
-    counters[0] += 1
-    if m > 0:
-        Pg = expm_nb(mode_G[mi], h)
-        copy2(PE, Pg, m, nw, nw, 0)
-        counters[0] += 1
-    if full:
-        s = c_next[mi]
-        c_h[mi, s] = h
-        c_n[mi, s] = nsub
-        copy2(c_Psub[mi, s], Psub, n1, n1, 0, 0)
-        copy2(c_Ph[mi, s], Ph, n1, n1, 0, 0)
-        copy2(c_PE[mi, s], PE, m, nw, 0, 0)
-        c_next[mi] = (s + 1) % c_h.shape[1]
-        if c_cnt[mi] < c_h.shape[1]:
-            c_cnt[mi] += 1
-    return Psub, Ph, PE, nsub
-
-
-@njit(cache=True)
-def _crossing_in(M, ya, a, b, sa, da, sb, db, thr, theta, G0, G1, G2, d, tol_t, ybuf):
-    """First time in ``[a, b]`` where guard ``s`` reaches ``theta`` on a rise
-    above ``thr``, or -1. Also returns the number of exact evaluations."""
-    nev = 0
+def _crossing_in(F, I, ma, nrm, a, b, sa, da, sb, db, thr, theta, gb, d, tol_t):
+    """First time in ``[a, b]`` where the guard with rows at ``F[gb:]`` reaches
+    ``theta`` on a rise above ``thr``, or -1. ``y(a)`` is at ``F[I[I_FYA]:]``."""
+    n1, ya, ybuf = I[I_N1], I[I_FYA], I[I_FYBUF]
     hi = -1.0
     shi = 0.0
     if sb > thr:
@@ -143,103 +164,101 @@ def _crossing_in(M, ya, a, b, sa, da, sb, db, thr, theta, G0, G1, G2, d, tol_t, 
         shi = sb
     elif da > 0.0 and db < 0.0:
         # interior maximum: root of -s'
-        tm, k = rtsafe(M, ya, a, a, b, -da, -db, G1, G2, -d, 0.0, tol_t, ybuf)
-        nev += k
-        sm = d * _dot(G0, ybuf)
+        tm = rtsafe(F, I, ma, nrm, ya, a, a, b, -da, -db, gb + n1, gb + 2 * n1, gb + 4 * n1,
+                    -d, 0.0, tol_t)
+        sm = d * rdot(F, gb, ybuf, n1)
         if sm > thr:
             hi = tm
             shi = sm
     if hi < 0.0:
-        return -1.0, nev
+        return -1.0
     lo = a
     slo = sa
     if slo >= theta:
         if da > 0.0:
-            return a, nev            # already rising from theta: leaves now
-        # dips first: find the minimum, the crossing is after it
-        eval_y(M, ya, hi - a, ybuf)
-        dh = d * _dot(G1, ybuf)
-        nev += 1
+            return a                  # already rising from theta: leaves now
+        # dips first: the crossing is after the minimum
+        expmv(F, ma, n1, nrm, hi - a, ya, ybuf, I[I_FW1], I[I_FW2])
+        dh = d * rdot(F, gb + n1, ybuf, n1)
         if dh <= 0.0:
-            return a, nev
-        tm, k = rtsafe(M, ya, a, a, hi, da, dh, G1, G2, d, 0.0, tol_t, ybuf)
-        nev += k
-        sm = d * _dot(G0, ybuf)
+            return a
+        tm = rtsafe(F, I, ma, nrm, ya, a, a, hi, da, dh, gb + n1, gb + 2 * n1, gb + 4 * n1, d,
+                    0.0, tol_t)
+        sm = d * rdot(F, gb, ybuf, n1)
         if sm >= theta:
-            return tm, nev
+            return tm
         lo = tm
         slo = sm
-    tau, k = rtsafe(M, ya, a, lo, hi, slo - theta, shi - theta, G0, G1, d, theta, tol_t, ybuf)
-    return tau, nev + k
+    return rtsafe(F, I, ma, nrm, ya, a, lo, hi, slo - theta, shi - theta, gb, gb + n1,
+                  gb + 3 * n1, d, theta, tol_t)
 
 
 @njit(cache=True)
-def scan(mi, y0, h, tabs, Psub, nsub, n, MT, rel, atol, ybest):
-    """Earliest guard crossing of mode ``mi`` within ``(0, h]``.
+def scan(F, I, mi, h, tabs, crow, nsub):
+    """Earliest guard crossing of mode ``mi`` within ``(0, h]`` from ``y0``.
 
-    Returns ``(j, tau, n_evaluations)``, ``j = -1`` if none; ``ybest`` holds
-    ``y(tau)``. ``tabs`` is the absolute start time (for the tolerance).
+    Returns ``(j, tau)``, ``j = -1`` if none. On a crossing ``F[ystar:]``
+    holds ``y(tau)`` and ``I[icnt]`` the sub-step index; otherwise
+    ``F[ya:]`` holds ``y(h)``.
     """
-    (mode_key, mode_M, mode_G, mode_om, mode_ng, g_G0, g_G1, g_G2,
-     g_A0, g_A1, g_cs, g_dir, g_sw) = MT
-    ng = mode_ng[mi]
-    n1 = n + 1
-    nev = 0
-    if ng == 0 or h <= 0.0:
-        return -1, 0.0, nev
-    M = mode_M[mi]
-    tol_t = max(2.0 * EPS * (abs(tabs) + h), 1e-300)
-    theta = np.empty(ng)
-    sa = np.empty(ng)
-    da = np.empty(ng)
-    ya = np.empty(n1)
-    copy1(ya, y0, n1, 0, 0)
-    yb = np.empty(n1)
-    ybuf = np.empty(n1)
-    absa = np.empty(n1)
-    for i in range(n1):
-        absa[i] = abs(ya[i])
+    n1, gs = I[I_N1], I[I_GS]
+    rel, atol = F[F_REL], F[F_ATOL]
+    y0, ya, yb, ys = I[I_FY0], I[I_FYA], I[I_FYB], I[I_FYS]
+    w1, w2 = I[I_FW1], I[I_FW2]
+    th, sa, da = I[I_FTH], I[I_FSA], I[I_FDA]
+    mb = I[I_FMF] + mi * I[I_LF]
+    ma = mb + I[I_OM]
+    nrm = F[mb + I[I_ONM]]
+    irow = I[I_IMI] + mi * I[I_LI]
+    ng = I[irow + 1]
+    copyv(F, y0, ya, n1)
+    tol_t = 2.0 * EPS * (abs(tabs) + h)
     for j in range(ng):
-        d = float(g_dir[mi, j])
-        sa[j] = d * _dot(g_G0[mi, j], ya)
-        da[j] = d * _dot(g_G1[mi, j], ya)
-        tol = rel * _dot(g_A0[mi, j], absa) + atol * g_cs[mi, j]
-        if sa[j] > tol:
+        gb = mb + I[I_OGD] + j * gs
+        d = float(I[irow + 2 + 2 * j])
+        F[sa + j] = d * rdot(F, gb, ya, n1)
+        F[da + j] = d * rdot(F, gb + n1, ya, n1)
+        tol = 0.0
+        for i in range(n1):
+            tol += F[gb + 3 * n1 + i] * abs(F[ya + i])
+        tol = rel * tol + atol * F[gb + 5 * n1]
+        if F[sa + j] > tol:
             # violated at the start (after a reset): fires now
-            copy1(ybest, ya, n1, 0, 0)
-            return j, 0.0, nev
-        theta[j] = max(sa[j], 0.0)
+            copyv(F, ya, ys, n1)
+            I[I[I_ICNT]] = 0
+            return j, 0.0
+        F[th + j] = max(F[sa + j], 0.0)
     dt = h / nsub
     for q in range(nsub):
         a = q * dt
         b = h if q == nsub - 1 else (q + 1) * dt
-        for i in range(n1):
-            s = 0.0
-            for k in range(n1):
-                s += Psub[i, k] * ya[k]
-            yb[i] = s
+        if crow >= 0:
+            mv(F, crow + I[I_CPS], n1, ya, yb)
+        else:
+            expmv(F, ma, n1, nrm, b - a, ya, yb, w1, w2)
         jbest = -1
         tbest = 0.0
         for j in range(ng):
-            d = float(g_dir[mi, j])
-            sb = d * _dot(g_G0[mi, j], yb)
-            db = d * _dot(g_G1[mi, j], yb)
+            gb = mb + I[I_OGD] + j * gs
+            d = float(I[irow + 2 + 2 * j])
+            sb = d * rdot(F, gb, yb, n1)
+            db = d * rdot(F, gb + n1, yb, n1)
             tol = 0.0
             for i in range(n1):
-                tol += g_A0[mi, j, i] * max(abs(ya[i]), abs(yb[i]))
-            tol = rel * tol + atol * g_cs[mi, j]
-            tau, k = _crossing_in(M, ya, a, b, sa[j], da[j], sb, db, theta[j] + tol,
-                                  theta[j], g_G0[mi, j], g_G1[mi, j], g_G2[mi, j], d,
-                                  tol_t, ybuf)
-            nev += k
-            if tau >= 0.0 and (jbest < 0 or tau < tbest):
-                jbest = j
-                tbest = tau
-            sa[j] = sb
-            da[j] = db
+                tol += F[gb + 3 * n1 + i] * max(abs(F[ya + i]), abs(F[yb + i]))
+            tol = rel * tol + atol * F[gb + 5 * n1]
+            if sb > F[th + j] + tol or (F[da + j] > 0.0 and db < 0.0):
+                tau = _crossing_in(F, I, ma, nrm, a, b, F[sa + j], F[da + j], sb, db,
+                                   F[th + j] + tol, F[th + j], gb, d, tol_t)
+                if tau >= 0.0 and (jbest < 0 or tau < tbest):
+                    jbest = j
+                    tbest = tau
+            F[sa + j] = sb
+            F[da + j] = db
         if jbest >= 0:
-            eval_y(M, ya, tbest - a, ybest)
-            nev += 1
-            return jbest, tbest, nev
-        copy1(ya, yb, n1, 0, 0)
-    return -1, 0.0, nev
+            expmv(F, ma, n1, nrm, tbest - a, ya, ys, w1, w2)
+            I[I_NEXPM] += 1
+            I[I[I_ICNT]] = q
+            return jbest, tbest
+        copyv(F, yb, ya, n1)
+    return -1, 0.0

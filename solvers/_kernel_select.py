@@ -1,41 +1,37 @@
-"""Consistent mode selection for the exact engine (numba).
+"""Consistent mode selection for the exact engine (numba, packed ``F``/``I``).
 
-Keys are int64 bit masks (bit ``i`` = switch ``i`` closed/conducting).
-The mode table ``MT`` holds, per derived mode, the guard rows over
-``y = [x_dyn, 1]``: ``G0 = [c, d]`` (value), ``G1 = G0 M`` (d/dt) and their
-magnitude rows used for the round-off tolerances. The algorithm mirrors
-:func:`solvers.selection.select_mode` (the Python version used by the
-stiff engine): see that docstring for the rules.
+Keys are int64 bit masks (bit ``i`` = switch ``i`` closed/conducting). The
+algorithm mirrors :func:`solvers.selection.select_mode` (the Python
+version used by the stiff engine); see that docstring for the rules, and
+:mod:`solvers._kern_layout` for the table layout.
 """
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
-from ._linalg import copy1
+from ._kern_layout import (I_FMF, I_FRF, I_GS, I_IBITS, I_IINFO, I_IMI, I_IRI, I_IVIS, I_LF,
+                           I_LI, I_M, I_N, I_N1, I_NMODES, I_NRES, I_OGD, F_ATOL, F_REL, I_AUTO)
 
-# selection outcomes
-SEL_OK = 0
-SEL_NEED_MODE = 1
-SEL_NEED_RESET = 2
-SEL_INCONSISTENT = 3
+SEL_OK, SEL_NEED_MODE, SEL_NEED_RESET, SEL_INCONSISTENT = 0, 1, 2, 3
 MAX_COMBO_BITS = 12
 
 
 @njit(cache=True)
-def lookup_mode(mode_key, n_modes, key):
-    """Index of ``key`` in the derived-mode table, -1 if not derived yet."""
-    for i in range(n_modes):
-        if mode_key[i] == key:
+def lookup_mode(I, key):
+    """Index of ``key`` in the mode table, -1 if not derived yet."""
+    base, li = I[I_IMI], I[I_LI]
+    for i in range(I[I_NMODES]):
+        if I[base + i * li] == key:
             return i
     return -1
 
 
 @njit(cache=True)
-def lookup_reset(r_old, r_new, n_res, old, new):
-    """Index of the reset map for the transition ``old -> new``, -1 if unknown."""
-    for i in range(n_res):
-        if r_old[i] == old and r_new[i] == new:
+def lookup_reset(I, old, new):
+    """Index of the reset map ``old -> new``, -1 if unknown."""
+    base = I[I_IRI]
+    for i in range(I[I_NRES]):
+        if I[base + 3 * i] == old and I[base + 3 * i + 1] == new:
             return i
     return -1
 
@@ -50,157 +46,150 @@ def popcount(v):
 
 
 @njit(cache=True)
-def violators(mi, x, n, MT, rel, atol):
-    """Bit mask of the switches whose guards in mode ``mi`` are violated at ``x``.
+def violators(F, I, mi, x):
+    """Bit mask of the switches whose guards in mode ``mi`` are violated at ``F[x:]``.
 
-    A guard with direction ``dir`` is violated when ``s = dir * g > tol``,
-    or when ``|s| <= tol`` and ``ds/dt`` along the mode's flow is > its
-    own round-off tolerance (the tie-break).
+    With ``s = dir * g``: violated when ``s > tol``, or ``|s| <= tol`` and
+    ``ds/dt`` along the mode's flow exceeds its round-off tolerance.
     """
-    (mode_key, mode_M, mode_G, mode_om, mode_ng, g_G0, g_G1, g_G2,
-     g_A0, g_A1, g_cs, g_dir, g_sw) = MT
+    n, n1, gs = I[I_N], I[I_N1], I[I_GS]
+    rel, atol = F[F_REL], F[F_ATOL]
+    row = I[I_FMF] + mi * I[I_LF] + I[I_OGD]
+    irow = I[I_IMI] + mi * I[I_LI]
     mask = 0
-    for j in range(mode_ng[mi]):
-        d = float(g_dir[mi, j])
-        s = g_G0[mi, j, n]
-        tol = g_A0[mi, j, n]
+    for j in range(I[irow + 1]):
+        b = row + j * gs
+        d = float(I[irow + 2 + 2 * j])
+        s = F[b + n]
+        tol = F[b + 3 * n1 + n]
         for i in range(n):
-            s += g_G0[mi, j, i] * x[i]
-            tol += g_A0[mi, j, i] * abs(x[i])
+            s += F[b + i] * F[x + i]
+            tol += F[b + 3 * n1 + i] * abs(F[x + i])
         s *= d
-        tol = rel * tol + atol * g_cs[mi, j]
-        bit = np.int64(1) << g_sw[mi, j]
+        tol = rel * tol + atol * F[b + 5 * n1]
+        bit = 1 << I[irow + 3 + 2 * j]
         if s > tol:
             mask |= bit
         elif s >= -tol:
-            sd = g_G1[mi, j, n]
-            tol_d = g_A1[mi, j, n]
+            sd = F[b + n1 + n]
+            tol_d = F[b + 4 * n1 + n]
             for i in range(n):
-                sd += g_G1[mi, j, i] * x[i]
-                tol_d += g_A1[mi, j, i] * abs(x[i])
+                sd += F[b + n1 + i] * F[x + i]
+                tol_d += F[b + 4 * n1 + i] * abs(F[x + i])
             if d * sd > rel * tol_d:
                 mask |= bit
     return mask
 
 
 @njit(cache=True)
-def _state_for(phase, old_key, key, x, RT, n_res, out):
-    """Candidate state: x itself (phase 1) or x after the reset old->key (phase 2).
-
-    Returns the reset index used (-1 identity), or -2 when the map is unknown.
-    """
-    r_old, r_new, r_id, r_R, r_r = RT
-    N = x.shape[0]
-    copy1(out, x, N, 0, 0)
-    if phase == 1 or key == old_key:
-        return -1
-    ri = lookup_reset(r_old, r_new, n_res, old_key, key)
-    if ri < 0:
-        return -2
-    if r_id[ri] == 1:
-        return -1
+def apply_reset(F, I, ri, x, out):
+    """``F[out:] = R F[x:] + r`` of reset ``ri``; True if the state changed."""
+    N = I[I_N] + I[I_M]
+    base = I[I_FRF] + ri * (N * N + N)
+    changed = False
     for i in range(N):
-        s = r_r[ri, i]
+        s = F[base + N * N + i]
         for k in range(N):
-            s += r_R[ri, i, k] * x[k]
-        out[i] = s
-    return ri
+            s += F[base + i * N + k] * F[x + k]
+        F[out + i] = s
+        changed = changed or s != F[x + i]
+    return changed
 
 
 @njit(cache=True)
-def _check(phase, old_key, key, x, n, MT, RT, n_modes, n_res, rel, atol, xc, info):
-    """Violator mask of ``key`` or a negative need-code (with ``info`` filled)."""
-    mi = lookup_mode(MT[0], n_modes, key)
-    if mi < 0:
-        info[0] = key
-        return -SEL_NEED_MODE
-    if _state_for(phase, old_key, key, x, RT, n_res, xc) == -2:
-        info[0] = old_key
-        info[1] = key
-        return -SEL_NEED_RESET
-    return violators(mi, xc, n, MT, rel, atol)
-
-
-@njit(cache=True)
-def _select_phase(phase, old_key, forced, x, n, MT, RT, n_modes, n_res, auto_mask,
-                  rel, atol, info):
-    xc = np.empty(x.shape[0])
-    visited = np.empty(65, dtype=np.int64)
-    nv = 1
-    visited[0] = forced
-    key = forced
-    involved = 0
-    for _ in range(64):
-        v = _check(phase, old_key, key, x, n, MT, RT, n_modes, n_res, rel, atol, xc, info)
-        if v < 0:
-            return -v
-        if v == 0:
-            info[0] = key
-            return SEL_OK
-        v &= auto_mask
-        involved |= v
-        key = key ^ v
-        seen = False
-        for q in range(nv):
-            if visited[q] == key:
-                seen = True
-        if seen or v == 0:
-            break
-        visited[nv] = key
-        nv += 1
-    # the flip iteration cycles: try the combinations of the switches involved,
-    # closest to the forced key first
-    k = popcount(involved)
-    info[2] = involved
-    if k == 0 or k > MAX_COMBO_BITS:
-        return SEL_INCONSISTENT
-    bits = np.empty(k, dtype=np.int64)
-    q = 0
-    for b in range(63):
-        if (involved >> b) & 1:
-            bits[q] = b
-            q += 1
-    fsub = 0
-    for q in range(k):
-        if (forced >> bits[q]) & 1:
-            fsub |= 1 << q
-    base = forced & ~involved
-    for dist in range(1, k + 1):
-        for sub in range(1 << k):
-            if popcount(sub ^ fsub) != dist:
-                continue
-            cand = base
-            for q in range(k):
-                if (sub >> q) & 1:
-                    cand |= np.int64(1) << bits[q]
-            v = _check(phase, old_key, cand, x, n, MT, RT, n_modes, n_res, rel, atol, xc, info)
-            if v < 0:
-                return -v
-            if v == 0:
-                info[0] = cand
-                return SEL_OK
-    info[2] = involved
-    return SEL_INCONSISTENT
-
-
-@njit(cache=True)
-def select(old_key, forced, x, n, MT, RT, n_modes, n_res, auto_mask, two_phase,
-           rel, atol, info):
-    """Consistent key after an event, or a request for Python.
+def select(F, I, old_key, forced, x, xc, two_phase):
+    """Consistent key after an event at state ``F[x:]``, or a request for Python.
 
     Phase 1 judges candidates on the state at the event; phase 2 (only
-    when resets exist) on the state each candidate would get after its
-    reset. Returns an ``SEL_*`` code; ``info[0]`` is the key (OK / need
-    mode), ``info[0:2]`` the transition (need reset), ``info[2]`` the
-    switches involved (inconsistent).
+    when resets exist) on the state each would get after its reset (into
+    scratch ``F[xc:]``). Within a phase: flip every violated switch and
+    repeat; on a cycle, try the combinations of the switches involved,
+    fewest flips from ``forced`` first. Only leaf functions are called
+    (cheap for numba's reference counting).
+
+    Returns a ``SEL_*`` code; ``info[0]`` is the key (OK / need mode),
+    ``info[0:2]`` the transition (need reset), ``info[2]`` the switches
+    involved (inconsistent).
     """
-    inv = 0
-    code = SEL_INCONSISTENT
+    info, vis, bits = I[I_IINFO], I[I_IVIS], I[I_IBITS]
+    auto_mask = I[I_AUTO]
+    inv_all = 0
     for phase in range(1, 3 if two_phase else 2):
-        code = _select_phase(phase, old_key, forced, x, n, MT, RT, n_modes, n_res,
-                             auto_mask, rel, atol, info)
-        if code != SEL_INCONSISTENT:
-            return code
-        inv |= info[2]
-    info[2] = inv
-    return code
+        nv = 1
+        I[vis] = forced
+        key = forced
+        involved = 0
+        combos = False
+        k = 0
+        fsub = 0
+        base = 0
+        dist = 1
+        sub = -1
+        it = 0
+        while True:
+            mi = lookup_mode(I, key)
+            if mi < 0:
+                I[info] = key
+                return SEL_NEED_MODE
+            xs = x
+            if phase == 2 and key != old_key:
+                ri = lookup_reset(I, old_key, key)
+                if ri < 0:
+                    I[info] = old_key
+                    I[info + 1] = key
+                    return SEL_NEED_RESET
+                if I[I[I_IRI] + 3 * ri + 2] == 0:
+                    apply_reset(F, I, ri, x, xc)
+                    xs = xc
+            v = violators(F, I, mi, xs)
+            if v == 0:
+                I[info] = key
+                return SEL_OK
+            if not combos:
+                v &= auto_mask
+                involved |= v
+                key = key ^ v
+                it += 1
+                seen = v == 0 or it >= 64
+                for q in range(nv):
+                    if I[vis + q] == key:
+                        seen = True
+                if not seen:
+                    I[vis + nv] = key
+                    nv += 1
+                    continue
+                # the flips cycle: combinations of the switches involved
+                k = popcount(involved)
+                if k == 0 or k > MAX_COMBO_BITS:
+                    break
+                q = 0
+                for b in range(63):
+                    if (involved >> b) & 1:
+                        I[bits + q] = b
+                        q += 1
+                fsub = 0
+                for q in range(k):
+                    if (forced >> I[bits + q]) & 1:
+                        fsub |= 1 << q
+                base = forced & ~involved
+                combos = True
+            # next combination at the current Hamming distance from the forced key
+            found = False
+            while dist <= k:
+                sub += 1
+                if sub >= (1 << k):
+                    dist += 1
+                    sub = -1
+                    continue
+                if popcount(sub ^ fsub) == dist:
+                    found = True
+                    break
+            if not found:
+                break
+            key = base
+            for q in range(k):
+                if (sub >> q) & 1:
+                    key |= 1 << I[bits + q]
+        inv_all |= involved
+    I[info + 2] = inv_all
+    return SEL_INCONSISTENT

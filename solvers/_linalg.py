@@ -6,8 +6,10 @@ other ``@njit`` code without a Python round-trip.
 
 The exponential is Higham's scaling and squaring with diagonal Pade
 approximants of degree 3, 5, 7, 9 or 13 chosen from the 1-norm
-(N. J. Higham, SIAM J. Matrix Anal. Appl. 26 (2005) 1179-1193), the
-algorithm behind ``scipy.linalg.expm`` before its 2009 refinements.
+(N. J. Higham, SIAM J. Matrix Anal. Appl. 26 (2005) 1179-1193). Zero rows
+and columns of ``A`` give exact identity rows/columns (the constant row of
+the augmented affine blocks ``[[A, b], [0, 0]]`` stays exactly 1 through
+the squarings).
 
 Examples
 --------
@@ -193,6 +195,20 @@ def expm_nb(A, scale):
             P[i, j] = V[i, j] + U[i, j]       # numerator
             tmp[i, j] = V[i, j] - U[i, j]     # denominator
     R = solve_nb(tmp, P)
+    # a zero row (column) of A gives an identity row (column) of exp(A) exactly;
+    # enforcing it keeps the constant row of [[A, b], [0, 0]] at 1, which the
+    # squarings below would otherwise amplify (1 + ulp)^(2^s)
+    for i in range(n):
+        zr = True
+        zc = True
+        for j in range(n):
+            zr = zr and A[i, j] == 0.0
+            zc = zc and A[j, i] == 0.0
+        for j in range(n):
+            if zr:
+                R[i, j] = 1.0 if i == j else 0.0
+            if zc:
+                R[j, i] = 1.0 if i == j else 0.0
     for _ in range(s):
         matmul_nb(R, R, tmp)
         R, tmp = tmp, R

@@ -144,7 +144,7 @@ def _assemble(out, cache, t_wall, n_switches):
     events = EventLog(out.ev_t, out.ev_switch, out.ev_kind, out.ev_old, out.ev_new, modes)
     resets = ResetLog(out.rs_t, out.rs_old, out.rs_new, out.rs_xb, out.rs_xa, modes)
     return HybridResult(
-        t=out.t, x=np.ascontiguousarray(out.x.T), mode_index=out.mode_index, modes=modes,
+        t=out.t, x=out.x, mode_index=out.mode_index, modes=modes,
         t_events=out.ev_t, events=events, resets=resets,
         n_mode_switches=out.n_mode_switches, n_events_located=out.n_events_located,
         n_modes_derived=len(cache), nfev=out.nfev, njev=out.njev, nlu=out.nlu,
@@ -222,7 +222,7 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
             if engine == "exact":
                 from ._common import EngineOutput
                 z0, zi = np.zeros(0), np.zeros(0, dtype=np.int64)
-                out = EngineOutput("exact", z0, np.zeros((0, cache.N)), zi, [], z0, zi, zi, zi, zi,
+                out = EngineOutput("exact", z0, np.zeros((cache.N, 0)), zi, [], z0, zi, zi, zi, zi,
                                    z0, zi, zi, np.zeros((0, cache.N)), np.zeros((0, cache.N)),
                                    status=-1, message=f"exact engine not applicable: {err}")
     if out is None:

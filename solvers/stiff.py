@@ -187,6 +187,8 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
             new_key = select_mode(cache.get, key, forced, cache.auto_mask, t, x, n,
                                   reset=reset_fn, rel=REL_GUARD_TOL, atol=atol)
         except InconsistentModeError as err:
+            if te is None:
+                sample(t, x, key)
             status, message = -1, (f"no consistent mode at t={t:.17g}: switches involved "
                                    f"{switches_text(system, err.involved)}; every "
                                    "combination of them violates a guard")
@@ -228,7 +230,7 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
     N = cache.N
     return EngineOutput(
         engine="stiff", t=np.array(ts, dtype=float),
-        x=np.array(xs, dtype=float).reshape(-1, N), mode_index=np.array(ms, dtype=np.int64),
+        x=np.array(xs, dtype=float).reshape(-1, N).T, mode_index=np.array(ms, dtype=np.int64),
         mode_masks=masks,
         ev_t=np.array(ev[0], dtype=float), ev_switch=np.array(ev[1], dtype=np.int64),
         ev_kind=np.array(ev[2], dtype=np.int64), ev_old=np.array(ev[3], dtype=np.int64),

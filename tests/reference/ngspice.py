@@ -215,6 +215,7 @@ def braking_netlist(
     V_f: float = DEFAULTS["V_f"],
     R_d: float = DEFAULTS["R_d"],
     C_uc: float = DEFAULTS["C_uc"],
+    R_leak: float | None = None,
     t_step: float | None = None,
     max_step: float | None = None,
     t_edge: float = 1e-9,
@@ -229,7 +230,8 @@ def braking_netlist(
     ``min(t_step, T/200, (Lm/Rm)/100)`` unless ``max_step`` is given (it then replaces the
     rule: use it to trade accuracy for speed, e.g. in timing comparisons).  ``raw_path`` is where the ``write`` command puts the
     binary raw file (relative paths are relative to ngspice's working directory).
-    See the module docstring for topology, signs and tolerances.
+    See the module docstring for topology, signs and tolerances. ``R_leak``, if given, adds a
+    resistor from each motor terminal to ground (off-state leakage of the bridge).
     """
     emf = _check("emf", emf)
     f_pwm = _check("f_pwm", f_pwm, positive=True)
@@ -318,6 +320,8 @@ def braking_netlist(
         ),
         "* ultracapacitor",
         f"CUC rail 0 {_fmt(C_uc)} IC={_fmt(V_uc0)}",
+        *([] if R_leak is None else ["* terminal leakage to ground",
+                                     f"RLKA a 0 {_fmt(R_leak)}", f"RLKB b 0 {_fmt(R_leak)}"]),
         *sense,
         (
             f".options reltol={_fmt(reltol)} abstol=1e-9 vntol=1e-7 chgtol=1e-16"
@@ -470,6 +474,7 @@ def run_braking(
     V_f: float = DEFAULTS["V_f"],
     R_d: float = DEFAULTS["R_d"],
     C_uc: float = DEFAULTS["C_uc"],
+    R_leak: float | None = None,
     t_step: float | None = None,
     max_step: float | None = None,
     window: tuple[float, float] | None = None,
@@ -502,7 +507,7 @@ def run_braking(
     """
     params = dict(
         emf=emf, f_pwm=f_pwm, duty=duty, V_uc0=V_uc0, t_end=t_end, Rm=Rm, Lm=Lm, R_on=R_on,
-        V_f=V_f, R_d=R_d, C_uc=C_uc, t_step=t_step, max_step=max_step, t_edge=t_edge,
+        V_f=V_f, R_d=R_d, C_uc=C_uc, R_leak=R_leak, t_step=t_step, max_step=max_step, t_edge=t_edge,
         reltol=reltol,
     )
     exe = shutil.which(ngspice)

@@ -1,0 +1,52 @@
+"""Keep numba's on-disk cache consistent across the kernel modules.
+
+numba keys a cached function on its own source file only, but the exact
+engine's ``run`` compiles in code from several modules; after an edit to,
+say, ``_kernel_scan.py`` the cached ``run`` would be stale. At import we
+hash every module the compiled code is built from and, when the hash
+changed, drop this package's numba cache files (``*.nbi``/``*.nbc`` in
+``solvers/__pycache__``; a custom ``NUMBA_CACHE_DIR`` is left alone).
+
+Examples
+--------
+>>> from solvers._jitcache import sources_digest
+>>> len(sources_digest())
+40
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+_HERE = Path(__file__).resolve().parent
+_SOURCES = ("_linalg.py", "affine.py", "_kern_layout.py", "_kern_math.py",
+            "_kernel_select.py", "_kernel_scan.py", "_kernel.py")
+
+
+def sources_digest():
+    """SHA-1 of the modules the compiled kernels are built from."""
+    h = hashlib.sha1()
+    for name in _SOURCES:
+        h.update((_HERE / name).read_bytes())
+    return h.hexdigest()
+
+
+def refresh():
+    """Drop stale numba cache files of this package (best effort, never raises)."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return
+    cache = _HERE / "__pycache__"
+    stamp = cache / "numba_kernels.sha1"
+    try:
+        digest = sources_digest()
+        if stamp.exists() and stamp.read_text() == digest:
+            return
+        if cache.is_dir():
+            for pattern in ("*.nbi", "*.nbc"):
+                for f in cache.glob(pattern):
+                    f.unlink(missing_ok=True)
+        cache.mkdir(exist_ok=True)
+        stamp.write_text(digest)
+    except OSError:
+        pass

@@ -1,0 +1,174 @@
+"""Switched models: PWM braking against ngspice, the analytic bounds, engines, jumps.
+
+ngspice (Debian's package) simulates the same circuit with XSPICE ``sidiode``
+ideal diodes (V_f, R_d, 1e9 ohm off) and voltage-controlled switches; see
+tests/reference/ngspice.py. Tolerances: ngspice's trapezoidal rule at its
+step limit (T/200 or Lm/Rm/100) is accurate to about 1e-5 in window means
+(measured against closed forms); the two models differ in off-state leakage
+(1e9 ohm per device there, on top of the same R_leak per terminal), a 1e-8 relative effect;
+our means are exact (energy integrals, and the charge signal for the current).
+Hence 2e-4 relative on every compared mean.
+"""
+import os
+import warnings
+
+import numpy as np
+import pytest
+
+from bondgraph import Model, load, simulate
+from bondgraph.hybrid import JumpWarning, switched_model
+from tests.reference import knee as ref
+from tests.reference.ngspice import run_braking
+
+MODELS = os.path.join(os.path.dirname(__file__), "..", "models")
+BRAKING = load(os.path.join(MODELS, "pwm_braking.yaml"))
+TOL = 2e-4
+
+
+def run(over, periods=20, per_period=4, solver="auto", t_min=0.01):
+    T = 1.0 / over["f_pwm"]
+    n_per = max(periods, int(np.ceil(t_min / T)))
+    t_end = n_per * T
+    window = (t_end - 10 * T, t_end)
+    res = simulate(BRAKING, t_end, overrides=over, window=window, solver=solver,
+                   n_samples=n_per * per_period + 1)
+    return res, window
+
+
+def assert_balanced(res, window=None):
+    led = res.ledger_over(window) if window else res.ledger
+    assert abs(led.residual) <= 1e-9 * led.scale, led.as_dict()
+
+
+CASES = [  # (f_pwm, duty, omega_k, V_uc0): capacitor below and above the back-EMF
+    (100.0, 0.5, 1.5, 12.0), (1600.0, 0.2, 1.5, 12.0), (6400.0, 0.5, 1.2, 12.0),
+    (25600.0, 0.8, 1.5, 12.0), (100.0, 0.3, 1.5, 20.0), (1600.0, 0.5, 1.5, 20.0),
+    (6400.0, 0.7, 1.5, 20.0), (25600.0, 0.5, 1.5, 20.0),
+]
+
+
+@pytest.mark.parametrize("f,duty,omega,vuc", CASES)
+def test_pwm_braking_matches_ngspice(f, duty, omega, vuc):
+    over = {"f_pwm": f, "duty": duty, "omega_k": omega, "V_uc0": vuc}
+    res, w = run(over)
+    p = dict(zip(switched_model(BRAKING).table.names,
+                 switched_model(BRAKING).parameter_vector(over)))
+    emf = p["keq"] * omega
+    assert (emf > vuc + 2 * p["V_f"]) == (vuc == 12.0)      # both regimes covered
+    ng = run_braking(emf=emf, f_pwm=f, duty=duty, V_uc0=vuc, t_end=res.t[-1], window=w,
+                     Rm=p["Rm"], Lm=p["Lm"], R_on=p["R_on"], V_f=p["V_f"], R_d=p["R_d"],
+                     C_uc=p["C_uc"], R_leak=p["R_leak"])
+    assert res.success, res.message
+    led = res.ledger_over(w)
+    dt = w[1] - w[0]
+    emf_energy = led.supplied["omega_k"] - led.dissipated["beq"]
+    i_mean = (np.interp(w[1], res.t, res["charge"]) - np.interp(w[0], res.t, res["charge"])) / dt
+    assert i_mean == pytest.approx(ng["mean_current"], rel=TOL, abs=1e-6)
+    assert led.stored["Cuc"] / dt == pytest.approx(ng["mean_power_cap"], rel=TOL, abs=1e-6)
+    assert emf_energy / dt == pytest.approx(ng["mean_power_emf"], rel=TOL, abs=1e-6)
+    assert led.stored["Cuc"] / emf_energy == pytest.approx(ng["efficiency"], rel=TOL)
+    assert_balanced(res, w)
+
+
+@pytest.mark.parametrize("theta", [0.3, 0.852, 1.3])
+def test_duty_one_is_shorted_leads_eq12_eq14(theta):
+    """Always on: leads shorted through 2 R_on (each in parallel with R_leak).
+
+    Closed form at steady state: i = keq w / (Rm + 2 R_par), damping beq + keq^2/(Rm + 2 R_par),
+    which tends to eqs. 12 and 14 as R_on -> 0; V_f is raised so the body diodes stay off.
+    """
+    w = 0.5
+    over = {"f_pwm": 1000.0, "duty": 1.0, "theta_k": theta, "omega_k": w, "R_on": 1e-6,
+            "V_f": 50.0, "V_uc0": 0.0}
+    res = simulate(BRAKING, 0.02, overrides=over)
+    sm = switched_model(BRAKING)
+    p = dict(zip(sm.table.names, sm.parameter_vector(over)))
+    want = ref.reduced_parameters_numeric(theta)
+    r_par = 1 / (1 / p["R_on"] + 1 / p["R_leak"])
+    r_loop = ref.TABLE_I["Rm"] + 2 * r_par
+    led = res.ledger_over((0.01, 0.02))       # after the 0.2 ms electrical transient
+    damping = led.supplied["omega_k"] / (0.01 * w * w)
+    assert damping == pytest.approx(want["beq"] + want["keq"] ** 2 / r_loop, rel=1e-8)
+    assert damping == pytest.approx(want["btot"], rel=1e-5)                   # eq. 14
+    assert res["Lm.f"][-1] == pytest.approx(want["keq"] * w / r_loop, rel=1e-8)
+    assert -res["Lm.f"][-1] == pytest.approx(-want["keq"] / ref.TABLE_I["Rm"] * w, rel=1e-5)
+    assert res.success
+    assert_balanced(res)
+
+
+def test_exact_and_stiff_engines_agree():
+    over = {"f_pwm": 1600.0, "duty": 0.1, "omega_k": 1.5, "V_uc0": 20.0}   # discontinuous
+    a, w = run(over, periods=6, per_period=50, solver="exact", t_min=0)
+    b, _ = run(over, periods=6, per_period=50, solver="stiff", t_min=0)
+    assert a.stats["engine"] == "exact" and b.stats["engine"] == "stiff"
+    assert a.stats["n_events_located"] == b.stats["n_events_located"] > 0
+    t = a.t[-1]
+    assert b.t[-1] == t
+    for name in ("p_Lm", "q_Cuc", "E[Rm]", "E[omega_k]"):
+        np.testing.assert_allclose(b[name][-1], a[name][-1], rtol=1e-6,
+                                   atol=1e-9 * abs(a[name]).max())
+    assert_balanced(a)
+    assert_balanced(b)
+
+
+def test_opening_a_loop_resets_the_inductor_and_books_the_energy():
+    """A PWM switch opens an R-L loop: each opening destroys 1/2 L i^2 (hand-derived)."""
+    E, R, L, f, D = 1.0, 1.0, 1e-3, 1e3, 0.5
+    m = Model("rl-open"); m.parameters(E=E, R=R, L=L, f=f, D=D)
+    m.Se("E", "E"); m.junction1("loop", switch="S"); m.R("R", "R"); m.I("L", "L")
+    m.switch("S", "pwm", frequency="f", duty="D")
+    m.bonds("E -> loop", "loop -> R", "loop -> L")
+    with pytest.warns(JumpWarning, match="state jump"):
+        res = simulate(m.spec(), 0.01)
+    i_end = E / R * (1 - np.exp(-R / L * D / f))     # current at each opening, from rest
+    lost = sum(res.ledger.jumps.values())
+    assert lost == pytest.approx(10 * 0.5 * L * i_end**2, rel=1e-9)
+    assert res.stats["n_resets"] == 10
+    assert_balanced(res)
+
+
+def test_mode_without_valid_causality_is_reported():
+    """Two voltage sources that a switch connects in parallel: no valid causality."""
+    m = Model("bad"); m.parameters(E1=1.0, E2=2.0, R=1.0, f=1e3)
+    m.Se("E1", "E1"); m.Se("E2", "E2"); m.junction0("n", switch="S"); m.R("R", "R")
+    m.switch("S", "pwm", frequency="f", duty=0.5)
+    m.bonds("E1 -> n", "E2 -> n", "n -> R")
+    from bondgraph import DerivationError
+    with pytest.raises(DerivationError, match=r"mode \{S=on\} has no valid causality"):
+        simulate(m.spec(), 0.01)
+
+
+def test_swing_duty_one_follows_lagrange_with_shorted_leads():
+    """pwm_swing.yaml at duty 1 (diodes held off by a large V_f): the nonlinear Fig. 2 knee
+    under gravity with the leads shorted through 2 R_on || R_leak. Reference: Lagrange's
+    equations (tests/reference/knee.py) with Rm -> Rm + 2 R_par, V = 0, tau = m g l cos(theta).
+    """
+    import sympy as sp
+    from scipy.integrate import solve_ivp
+    spec = load(os.path.join(MODELS, "pwm_swing.yaml"))
+    over = {"duty": 1.0, "V_f": 500.0}
+    res = simulate(spec, 0.15, overrides=over, solver="auto", n_samples=151)
+    assert res.success and res.stats["engine"] == "stiff"     # the MTF makes it nonlinear
+    sm = switched_model(spec)
+    p = dict(zip(sm.table.names, sm.parameter_vector(over)))
+    s = ref.paper_symbols()
+    didt, dwdt = ref.lagrange_full_knee(s)
+    r_par = 1 / (1 / p["R_on"] + 1 / p["R_leak"])
+    vals = {getattr(s, k): v for k, v in ref.TABLE_I.items()}
+    vals.update({s.Rm: ref.TABLE_I["Rm"] + 2 * r_par, s.V: 0.0,
+                 s.tau_ext: p["m_s"] * p["g"] * p["l_s"] * sp.cos(s.theta_k)})
+    f = sp.lambdify((s.theta_k, s.omega, s.i), [s.omega, dwdt.subs(vals), didt.subs(vals)])
+    sol = solve_ivp(lambda t, y: f(*y), (0, 0.15), [0.0, 0.0, 0.0], method="Radau",
+                    rtol=1e-11, atol=1e-13, t_eval=res.t)
+    np.testing.assert_allclose(res["theta_k"], sol.y[0], rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(res["Jk.f"], sol.y[1], rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(-res["Lm.f"], sol.y[2], rtol=1e-5, atol=1e-7)   # i out of A
+    assert_balanced(res)
+
+
+def test_swing_braked_by_pwm_balances_energy():
+    spec = load(os.path.join(MODELS, "pwm_swing.yaml"))
+    res = simulate(spec, 0.01, solver="stiff", n_samples=101)
+    assert res.success and res.stats["n_mode_switches"] >= 128
+    assert res.ledger.supplied["gravity"] > 0 and res.ledger.stored["Cuc"] > 0
+    assert_balanced(res)
