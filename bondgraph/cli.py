@@ -165,7 +165,8 @@ def cmd_simulate(args, out) -> int:
 
 def _parser():
     ap = argparse.ArgumentParser(prog="bg", description="Bond-graph models: check, derive, "
-                                 "simulate.")
+                                 "simulate. (In bash/zsh `bg` is also a builtin: run "
+                                 "`env bg ...` or `python -m bondgraph ...`.)")
     sub = ap.add_subparsers(dest="command", required=True)
     c = sub.add_parser("check", help="validate, assign causality, list the states")
     c.add_argument("model")

@@ -119,8 +119,9 @@ def simulate_switched(spec, t_end: float, *, overrides: Mapping[str, float] | No
         ``n_mode_switches``, ``n_events_located`` and ``n_modes_derived``.
     """
     t_compile = time.perf_counter()
+    from .simulate import numeric_values
     sm = switched_model(spec)
-    p = sm.parameter_vector(overrides)
+    p = sm.parameter_vector({**numeric_values(spec), **(overrides or {})})
     system = hybrid_system(sm, p)
     x0 = sm.initial_state(p)
     compile_seconds = time.perf_counter() - t_compile

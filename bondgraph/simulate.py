@@ -66,11 +66,13 @@ class CompiledModel:
     compile_seconds: float
 
     def parameter_vector(self, overrides=None):
-        defaults = {p.name: p.value for p in self.spec.parameters if isinstance(p.value, float)}
-        known = {p.name for p in self.spec.parameters}
-        merged = {k: v for k, v in defaults.items()}
-        merged.update(overrides or {})
-        return self.code.parameter_vector({k: v for k, v in merged.items() if k in known})
+        """This spec's own numbers (the cache may hold another spec's), then ``overrides``."""
+        return self.code.parameter_vector({**numeric_values(self.spec), **(overrides or {})})
+
+
+def numeric_values(spec: ModelSpec) -> dict[str, float]:
+    """The numeric parameter values of ``spec`` (derived parameters excluded)."""
+    return {p.name: p.value for p in spec.parameters if isinstance(p.value, float)}
 
 
 def compile_model(spec: ModelSpec) -> CompiledModel:

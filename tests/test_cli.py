@@ -90,11 +90,22 @@ def test_simulate_csv_output_is_atomic_on_failure(capsys, tmp_path):
 
 
 def test_bg_entry_point_runs_as_a_program(tmp_path):
-    """The installed console script, as a user types it."""
+    """``python -m bondgraph``, and the installed ``bg`` found on PATH (as ``env bg``)."""
     bad = tmp_path / "bad.yaml"
     bad.write_text("bondgraph: 1\nelements:\n  X: {type: Q}\n")
-    proc = subprocess.run([sys.executable, "-m", "bondgraph.cli", "check", str(bad)],
+    proc = subprocess.run([sys.executable, "-m", "bondgraph", "check", str(bad)],
                           capture_output=True, text=True)
     assert proc.returncode == 2
     assert f"{bad}:3: element 'X': unknown element type 'Q'" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_installed_bg_script_via_env(tmp_path):
+    import shutil
+    exe = shutil.which("bg", path=os.path.dirname(sys.executable) + os.pathsep +
+                       os.environ.get("PATH", ""))
+    assert exe is not None, "the console script 'bg' is not installed"
+    proc = subprocess.run(["env", f"PATH={os.path.dirname(exe)}:{os.environ.get('PATH', '')}",
+                           "bg", "check", REDUCED], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert "state variables (2): p_Lm, p_Jeq" in proc.stdout

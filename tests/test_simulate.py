@@ -81,6 +81,17 @@ def test_new_parameter_values_do_not_rederive():
     assert again.compile_seconds == 0.0
 
 
+def test_same_structure_other_numbers_uses_its_own_numbers():
+    base = load(os.path.join(MODELS, "knee_reduced.yaml"))
+    a = simulate(base.with_parameters({"V": 1.0}), 0.05)
+    b = simulate(base.with_parameters({"V": 2.0}), 0.05)      # cache hit, other values
+    c = simulate(base, 0.05, overrides={"V": 2.0})
+    np.testing.assert_allclose(b["Lm.f"], c["Lm.f"], rtol=1e-12)
+    assert not np.allclose(a["Lm.f"][-1], b["Lm.f"][-1])
+    with pytest.raises(Exception, match="no parameter named nope"):
+        simulate(base, 0.05, overrides={"nope": 1.0})
+
+
 def test_window_ledger_and_means():
     res = simulate(load(os.path.join(MODELS, "knee_reduced.yaml")), 1.0, window=(0.25, 0.75))
     led = res.ledger_over((0.25, 0.75))
