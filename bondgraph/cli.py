@@ -148,6 +148,10 @@ def cmd_simulate(args, out) -> int:
         for name in res.signals:
             if "[" not in name and "." not in name:
                 out.write(f"  {name:<12} final {res[name][-1]: .6g}\n")
+        for el in spec.elements:     # co-energy variables of the storages
+            key = {"I": f"{el.name}.f", "C": f"{el.name}.e"}.get(el.type)
+            if key and key in res:
+                out.write(f"  {key:<12} final {res[key][-1]: .6g}\n")
         if spec.switches:
             st = res.stats
             out.write(f"  engine {st['engine']}: {st['n_mode_switches']} mode switches, "
@@ -157,9 +161,14 @@ def cmd_simulate(args, out) -> int:
         if eff and eff["efficiency"] is not None:
             out.write(f"  efficiency: {eff['efficiency']:.4f} (energy into {eff['stored_in']} "
                       f"over energy from {eff['supplied_by']})\n")
-        out.write(f"energy over [{led.t0:g}, {led.t1:g}] s: supplied {led.total_supplied:.6g}, "
-                  f"dissipated {led.total_dissipated:.6g}, stored {led.total_stored:+.6g}, "
-                  f"residual {led.residual:.3g}\n")
+        out.write(f"energy over [{led.t0:g}, {led.t1:g}] s (J):\n")
+        for title, part in (("supplied", led.supplied), ("dissipated", led.dissipated),
+                            ("stored (change)", led.stored), ("lost in jumps", led.jumps)):
+            items = ", ".join(f"{k} {v:.6g}" for k, v in part.items() if v != 0.0)
+            if items:
+                out.write(f"  {title:<16} {items}\n")
+        out.write(f"  balance residual {led.residual:.3g} ({led.relative_residual():.2g} "
+                  "relative)\n")
     return 0 if res.success else 1
 
 
