@@ -50,6 +50,18 @@ def _parse_window(text):
     return w
 
 
+def _parse_mode(items, spec) -> dict[str, bool]:
+    names = {w.name for w in spec.switches}
+    mode = {}
+    for item in items or []:
+        name, _, state = item.partition("=")
+        if name not in names or state not in ("on", "off"):
+            raise ModelError(f"--mode {item!r}: expected SWITCH=on|off with a switch of the "
+                             f"model ({', '.join(sorted(names)) or 'none'})")
+        mode[name] = state == "on"
+    return mode
+
+
 def _load(path, overrides=None):
     from .yamlio import load
     spec = load(path)
@@ -61,9 +73,16 @@ def cmd_check(args, out) -> int:
     from .graph import build_graph
     spec = _load(args.model)
     bg = build_graph(spec)
-    c = assign_causality(bg)
+    mode = _parse_mode(args.mode, spec)
+    c = assign_causality(bg, mode)
     out.write(f"model '{spec.name}' ({spec.file}): {len(spec.elements)} elements, "
-              f"{len(spec.bonds)} bonds: valid\n\ncausality (SCAP), bond by bond:\n")
+              f"{len(spec.bonds)} bonds: valid\n")
+    if spec.switches:
+        state = ", ".join(f"{w.name} ({w.kind}) {'on' if mode.get(w.name, True) else 'off'}"
+                          for w in spec.switches)
+        out.write(f"switches: {state}\n(causality of this mode; every mode reached in a "
+                  "simulation is derived on its own; choose one with --mode NAME=on|off)\n")
+    out.write("\ncausality (SCAP), bond by bond:\n")
     width = max((len(f"{b.tail} -> {b.head}") for b in spec.bonds), default=10)
     for b in spec.bonds:
         recv = c.effort_to[b.name]
@@ -179,6 +198,8 @@ def _parser():
     sub = ap.add_subparsers(dest="command", required=True)
     c = sub.add_parser("check", help="validate, assign causality, list the states")
     c.add_argument("model")
+    c.add_argument("--mode", action="append", metavar="SWITCH=on|off",
+                   help="switched models: the mode to show (default: all on)")
     e = sub.add_parser("equations", help="print the derived state equations")
     e.add_argument("model")
     e.add_argument("--set", action="append", metavar="NAME=VALUE")

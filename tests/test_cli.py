@@ -109,3 +109,13 @@ def test_installed_bg_script_via_env(tmp_path):
                            "bg", "check", REDUCED], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert "state variables (2): p_Lm, p_Jeq" in proc.stdout
+
+
+def test_check_switched_model_in_a_chosen_mode(capsys):
+    model = os.path.join(MODELS, "pwm_swing.yaml")
+    code, out, _ = run(capsys, "check", model, "--mode", "Q=off", "--mode", "D3=on")
+    assert code == 0
+    assert "Q (pwm) off" in out and "D3 (diode) on" in out and "DQ1 (diode) on" in out
+    assert "effort into" in out
+    code, _, err = run(capsys, "check", model, "--mode", "Z=on")
+    assert code == 2 and "--mode 'Z=on'" in err
