@@ -55,8 +55,6 @@ switches:
   D3: {kind: diode}
   D4: {kind: diode}
 efficiency: {stored_in: Cuc, supplied_by: omega_k}
-signals:
-  charge: {integral_of: coil}         # charge through the motor: exact mean current
 elements:
   # mechanics: the dynamometer imposes the knee speed
   omega_k: {type: Sf, value: omega_k}

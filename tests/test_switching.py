@@ -12,16 +12,21 @@ Hence 2e-4 relative on every compared mean.
 import os
 import warnings
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from bondgraph import Model, load, simulate
+from bondgraph.model import SignalSpec
 from bondgraph.hybrid import JumpWarning, switched_model
 from tests.reference import knee as ref
 from tests.reference.ngspice import run_braking
 
 MODELS = os.path.join(os.path.dirname(__file__), "..", "models")
 BRAKING = load(os.path.join(MODELS, "pwm_braking.yaml"))
+# the same model plus the charge through the motor, for an exact mean current
+METERED = replace(BRAKING, signals=(SignalSpec("charge", "coil"),))
 TOL = 2e-4
 
 
@@ -30,7 +35,7 @@ def run(over, periods=20, per_period=4, solver="auto", t_min=0.01):
     n_per = max(periods, int(np.ceil(t_min / T)))
     t_end = n_per * T
     window = (t_end - 10 * T, t_end)
-    res = simulate(BRAKING, t_end, overrides=over, window=window, solver=solver,
+    res = simulate(METERED, t_end, overrides=over, window=window, solver=solver,
                    n_samples=n_per * per_period + 1)
     return res, window
 
