@@ -15,14 +15,27 @@ Examples
 >>> round(float(res["L.f"][-1]), 6)   # V/R
 0.5
 """
-from .causality import Causality, StorageCausality, assign_causality
-from .equations import ModeEquations, derive, derive_mode
-from .errors import (AlgebraicLoopError, BondGraphError, CausalityConflict, DerivationError,
-                     ExpressionError, ModelError, ModelErrors, Source)
-from .graph import BondGraph, build_graph
-from .model import Model, ModelSpec
-from .simulate import compile_model, simulate
-from .yamlio import load, loads
+import importlib
+
+_WHERE = {
+    "Causality": "causality", "StorageCausality": "causality", "assign_causality": "causality",
+    "ModeEquations": "equations", "derive": "equations", "derive_mode": "equations",
+    "AlgebraicLoopError": "errors", "BondGraphError": "errors", "CausalityConflict": "errors",
+    "DerivationError": "errors", "ExpressionError": "errors", "ModelError": "errors",
+    "ModelErrors": "errors", "Source": "errors", "BondGraph": "graph", "build_graph": "graph",
+    "Model": "model", "ModelSpec": "model", "compile_model": "simulation", "simulate": "simulation",
+    "load": "yamlio", "loads": "yamlio",
+}
+
+
+def __getattr__(name):
+    """Import submodules on first use, so the command line starts fast."""
+    if name in _WHERE:
+        value = getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'bondgraph' has no attribute '{name}'")
+
 
 __all__ = ["Model", "ModelSpec", "load", "loads", "build_graph", "BondGraph",
            "assign_causality", "Causality", "StorageCausality", "derive", "derive_mode",

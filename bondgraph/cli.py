@@ -16,9 +16,6 @@ import os
 import sys
 import warnings
 
-import numpy as np
-import sympy as sp
-
 from .errors import BondGraphError, ModelError
 
 __all__ = ["main"]
@@ -120,7 +117,9 @@ def _equations_json(eq, p_values) -> dict:
 
 
 def cmd_equations(args, out) -> int:
-    from .simulate import compile_model
+    import sympy as sp
+
+    from .simulation import compile_model
     overrides = _parse_set(args.set)
     spec = _load(args.model, overrides)
     compiled = compile_model(spec)
@@ -143,7 +142,7 @@ def cmd_equations(args, out) -> int:
 
 
 def cmd_simulate(args, out) -> int:
-    from .simulate import simulate
+    from .simulation import simulate
     overrides = _parse_set(args.set)
     window = _parse_window(args.window)
     spec = _load(args.model, overrides)

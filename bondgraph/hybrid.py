@@ -43,7 +43,7 @@ class JumpWarning(UserWarning):
 
 def switched_model(spec) -> SwitchedModel:
     """The compiled switched model of ``spec``, cached by structure (modes stay derived)."""
-    from .simulate import structure_key
+    from .simulation import structure_key
     key = structure_key(spec)
     sm = _MODELS.get(key)
     if sm is None:
@@ -119,7 +119,7 @@ def simulate_switched(spec, t_end: float, *, overrides: Mapping[str, float] | No
         ``n_mode_switches``, ``n_events_located`` and ``n_modes_derived``.
     """
     t_compile = time.perf_counter()
-    from .simulate import numeric_values
+    from .simulation import numeric_values
     sm = switched_model(spec)
     p = sm.parameter_vector({**numeric_values(spec), **(overrides or {})})
     system = hybrid_system(sm, p)

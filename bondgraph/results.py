@@ -7,7 +7,7 @@ Examples
 --------
 >>> import numpy as np
 >>> r = SimResult(np.array([0.0, 1.0]), {"x": np.array([1.0, 3.0])}, None, {})
->>> r["x"][-1]
+>>> float(r["x"][-1])
 3.0
 >>> r.window_mean("x", (0.0, 1.0))
 2.0

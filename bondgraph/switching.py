@@ -107,7 +107,7 @@ class SwitchedModel:
                             [(k, "dissipated") for k in self.dissipator_names])
         self.u = tuple(names.inputs[k] for k in self.input_names)
         self._modes: dict[tuple, ModeFunctions] = {}
-        from .simulate import structure_key
+        from .simulation import structure_key
         self.cache = ModeCache(structure_key(spec))
         self._init_fns()
 
