@@ -217,8 +217,13 @@ class SwitchedModel:
         try:
             causality = assign_causality(self.bg, modemap)
         except CausalityConflict as exc:
+            nodes = [n for n in (*exc.message.split("'")[1::2], *exc.elements)
+                     if n in self.bg.graph and self.bg.element(n).type == "0"]
+            hint = (f" (0-junction '{nodes[0]}' may float in this mode: when every bond "
+                    "imposes its flow, nothing determines its effort; a leakage resistance to "
+                    "ground fixes that)") if nodes else ""
             raise DerivationError(f"mode {self.describe(key)} has no valid causality: "
-                                  f"{exc.message}", source=exc.source,
+                                  f"{exc.message}{hint}", source=exc.source,
                                   element=exc.element) from None
         eq = derive_mode(self.bg, causality, modemap)
         own = {s.name: r for s, r in zip(eq.states, eq.rhs)}

@@ -177,3 +177,17 @@ def test_swing_braked_by_pwm_balances_energy():
     assert res.success and res.stats["n_mode_switches"] >= 128
     assert res.ledger.supplied["gravity"] > 0 and res.ledger.stored["Cuc"] > 0
     assert_balanced(res)
+
+
+def test_floating_node_is_reported_with_a_hint(tmp_path):
+    """Without the leakage resistors the motor terminals float when every switch is off."""
+    src = open(os.path.join(MODELS, "pwm_braking.yaml")).read()
+    for line in ("  leakA:   {type: R, value: R_leak}\n", "  leakB:   {type: R, value: R_leak}\n",
+                 "  - A -> leakA\n", "  - B -> leakB\n"):
+        assert line in src
+        src = src.replace(line, "")
+    f = tmp_path / "noleak.yaml"
+    f.write_text(src)
+    from bondgraph import DerivationError
+    with pytest.raises(DerivationError, match=r"has no valid causality.*may float in this mode"):
+        simulate(load(str(f)), 0.01, overrides={"V_uc0": 30.0})
