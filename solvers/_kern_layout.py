@@ -11,13 +11,16 @@ With two arrays the bookkeeping stays negligible.
 
 * mode ``mi``: floats at ``I[I_FMF] + mi * I[I_LF]`` -- ``M`` (n1 x n1, row
   major, at +OM), the generator ``G`` of ``[vech(y y^T), E]`` (nb x nb, +OG),
-  the fastest oscillation (+OOM), ``||M||_1`` (+ONM), ``||G||_1`` (+ONG),
-  then per guard ``j`` at ``+OGD + j*GS``: ``G0 = [c, d]``, ``G1 = G0 M``,
+  the fastest oscillation (+OOM), ``||M||_1`` (+ONM), ``||G||_1`` (+ONG), the
+  power of two ``alpha`` the integrand rows of ``G`` are scaled by (+OAL: the
+  ``E`` part of ``[w, E]`` propagated with this ``G`` is ``alpha E``), then per guard ``j`` at ``+OGD + j*GS``: ``G0 = [c, d]``, ``G1 = G0 M``,
   ``G2 = G1 M``, ``|G0|``, ``|G0||M|`` (n1 each) and ``sum|c|``; ints at
   ``I[I_IMI] + mi * I[I_LI]``: ``[key, n_guards, dir_0, switch_0, ...]``.
 * cache slot ``(mi, s)``: floats at ``I[I_FCF] + (mi*S + s) * I[I_LC]`` --
-  ``h``, ``expm(M h/nsub)`` (+CPS), ``expm(M h)`` (+CPH), ``expm(G h/nsub)``
-  (+CPG), energy rows of ``expm(G h)`` (+CPE); ints at
+  ``h``, ``expm(M h/nsub)`` (+CPS) and ``expm(M h)`` (+CPH) in increment form
+  (``S`` then the row flags ``f``, ``exp @ y = f * y + S @ y``: see
+  :func:`solvers._linalg.expm2_inc_nb`), ``expm(G h/nsub)`` (+CPG), energy rows
+  of ``expm(G h)`` (+CPE); ints at
   ``I[I_ICI] + mi * (2 + S)``: ``[count, next, nsub_0, ...]``.
 * reset ``ri``: floats ``[R (N x N), r (N)]`` at ``I[I_FRF] + ri * (N*N + N)``,
   ints ``[old key, new key, is_identity]`` at ``I[I_IRI] + 3 ri``.
@@ -49,10 +52,14 @@ I_CPS, I_CPH, I_CPG, I_CPE, I_LC, I_LI, I_LCI = range(46, 53)
  I_FW2, I_FS0, I_FS1, I_FS2, I_FS3, I_FTH, I_FSA, I_FDA, I_FMF, I_FCF, I_FRF) = range(53, 77)
 # section bases in I
 I_IINFO, I_ICNT, I_IVIS, I_IBITS, I_IMI, I_ICI, I_IRI = range(77, 84)
-N_IHEAD = 84
+# added later: mode-row offset of alpha; running max |x| (n), per-guard noise floors (gmax),
+# noise of each state at the last commit/event (n), compensation of the state sums (N)
+I_OAL, I_FXS, I_FFL, I_FSG, I_FCMP = range(84, 89)
+N_IHEAD = 89
 # ---- fixed float slots ----
-F_T, F_TPEND, F_TEND, F_MAXSTEP, F_REL, F_ATOL, F_ZWIN = range(7)
-N_FHEAD = 8
+# F_RELX: guard noise per unit of a state's running max |x|; F_DT: time resolution
+F_T, F_TPEND, F_TEND, F_MAXSTEP, F_REL, F_ATOL, F_ZWIN, F_RELX, F_DT = range(9)
+N_FHEAD = 10
 
 CACHE_SLOTS = 4
 
@@ -73,23 +80,25 @@ class Layout:
         # mode row
         self.om, self.og = 0, n1 * n1
         self.oom = self.og + nb * nb
-        self.onm, self.ong, self.ogd = self.oom + 1, self.oom + 2, self.oom + 3
+        self.onm, self.ong, self.oal = self.oom + 1, self.oom + 2, self.oom + 3
+        self.ogd = self.oom + 4
         self.gs = 5 * n1 + 1
         self.lf = self.ogd + g * self.gs
         self.li = 2 + 2 * g
         # cache row
-        self.cps, self.cph = 1, 1 + n1 * n1
-        self.cpg = self.cph + n1 * n1
+        self.cps, self.cph = 1, 1 + n1 * n1 + n1
+        self.cpg = self.cph + n1 * n1 + n1
         self.cpe = self.cpg + nb * nb
         self.lc = self.cpe + m * nw
         self.lci = 2 + S
         # float sections
-        sizes = [N] * 5 + [n1] * 5 + [W] * 8 + [g] * 3
+        sizes = [N] * 5 + [n1] * 5 + [W] * 8 + [g] * 3 + [max(n, 1), g, max(n, 1), N]
         off = N_FHEAD
         self.fvec = []
         for sz in sizes:
             self.fvec.append(off)
             off += sz
+        self.fxs, self.ffl, self.fsg, self.fcmp = self.fvec[-4:]
         self.fmf = off
         self.fcf = self.fmf + cap * self.lf
         self.frf = self.fcf + cap * S * self.lc
@@ -112,7 +121,9 @@ class Layout:
         I[I_OM:I_LF + 1] = (self.om, self.og, self.oom, self.onm, self.ong, self.ogd, self.gs,
                             self.lf)
         I[I_CPS:I_LCI + 1] = (self.cps, self.cph, self.cpg, self.cpe, self.lc, self.li, self.lci)
-        I[I_FX:I_FDA + 1] = self.fvec
+        I[I_FX:I_FDA + 1] = self.fvec[:-4]
+        I[I_OAL], I[I_FXS], I[I_FFL], I[I_FSG], I[I_FCMP] = (self.oal, self.fxs, self.ffl,
+                                                             self.fsg, self.fcmp)
         I[I_FMF], I[I_FCF], I[I_FRF] = self.fmf, self.fcf, self.frf
         I[I_IINFO:I_IRI + 1] = (self.iinfo, self.icnt, self.ivis, self.ibits, self.imi,
                                 self.ici, self.iri)
@@ -138,3 +149,15 @@ class Layout:
         """State vector ``which`` in ("cur", "pend")."""
         o = self.fvec[0 if which == "cur" else 1]
         return F[o:o + self.N]
+
+    def xscale(self, F):
+        """Running max ``|x_i|`` of the dynamic states (guard noise floors)."""
+        return F[self.fxs:self.fxs + self.n]
+
+    def xnoise(self, F):
+        """Noise of each dynamic state at the last commit or event."""
+        return F[self.fsg:self.fsg + self.n]
+
+    def xcomp(self, F):
+        """Compensation (low-order part) of the state sums, Kahan style."""
+        return F[self.fcmp:self.fcmp + self.N]

@@ -8,7 +8,7 @@ create array views: numba then needs no reference counting inside the loop.
 scaling (``s`` steps of 1-norm <= 2; terms until the remainder bound
 ``|tA/s|^(k+1)/(k+1)! < 2^-53`` or two consecutive terms are negligible),
 in the spirit of Al-Mohy & Higham (2011); beyond a norm of ``EXPMV_FALLBACK`` it switches
-to the Pade exponential ``expm_nb``.
+to the Pade exponential (``expm2_inc_nb``, increment form).
 
 Examples
 --------
@@ -28,7 +28,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._linalg import expm_nb
+from ._linalg import expm2_inc_nb
 
 EXPMV_FALLBACK = 16.0
 TAYLOR_TOL = 1.1e-16
@@ -44,6 +44,21 @@ def mv(F, a, d, x, y):
         base = a + i * d
         for k in range(d):
             s += F[base + k] * F[x + k]
+        F[y + i] = s
+
+
+@njit(cache=True)
+def mvinc(F, a, d, x, y):
+    """``F[y:y+d] = f * x + S @ x`` (``x = F[x:]``): a propagator in increment form,
+    ``S`` (d x d) at ``F[a:]`` followed by the row flags ``f`` (0 or 1)."""
+    fl = a + d * d
+    for i in range(d):
+        s = 0.0
+        base = a + i * d
+        for k in range(d):
+            s += F[base + k] * F[x + k]
+        if F[fl + i] != 0.0:
+            s += F[x + i]
         F[y + i] = s
 
 
@@ -65,17 +80,18 @@ def copyv(F, src, dst, d):
 
 @njit(cache=True)
 def _expmv_pade(F, a, d, t, v, out):
-    """Large-norm fallback of ``expmv``: full Pade exponential (allocates)."""
+    """Large-norm fallback of ``expmv``: Pade exponential (allocates), applied in
+    increment form (slow rows add an accurate increment to ``v``)."""
     M = np.empty((d, d))
     for i in range(d):
         for k in range(d):
             M[i, k] = F[a + i * d + k]
-    P = expm_nb(M, t)
+    S, f, _, _ = expm2_inc_nb(M, t, 0)
     for i in range(d):
         s = 0.0
         for k in range(d):
-            s += P[i, k] * F[v + k]
-        F[out + i] = s
+            s += S[i, k] * F[v + k]
+        F[out + i] = s + f[i] * F[v + i]
 
 
 @njit(cache=True)
@@ -137,3 +153,73 @@ def expmv(F, a, d, nrm, t, v, out, w1, w2):
         _expmv_pade(F, a, d, t, v, out)
     else:
         _expmv_taylor(F, a, d, x, t, v, out, w1, w2)
+
+
+@njit(cache=True)
+def _expmv_taylor_inc(F, a, d, an_total, t, v, out, w1, w2):
+    """``F[out:] = exp(t A) v - v`` by the Taylor series of :func:`_expmv_taylor`,
+    the increment summed on its own (no rounding against ``|v|``)."""
+    for i in range(d):
+        F[out + i] = 0.0
+    s = int(math.ceil(an_total / THETA_STEP))
+    h = t / s
+    an = an_total / s
+    kmax = 0
+    c = 1.0
+    while c * an * _INV[kmax + 1] >= TAYLOR_TOL and kmax < 60:
+        kmax += 1
+        c *= an * _INV[kmax]
+    for _ in range(s):
+        on = 0.0
+        for i in range(d):
+            F[w1 + i] = F[v + i] + F[out + i]
+            on = max(on, abs(F[w1 + i]))
+        small = 0
+        for k in range(1, kmax + 1):
+            f = h * _INV[k]
+            tn = 0.0
+            for i in range(d):
+                acc = 0.0
+                base = a + i * d
+                for q in range(d):
+                    acc += F[base + q] * F[w1 + q]
+                F[w2 + i] = f * acc
+            for i in range(d):
+                F[w1 + i] = F[w2 + i]
+                F[out + i] += F[w2 + i]
+                tn = max(tn, abs(F[w2 + i]))
+            if tn <= TAYLOR_TOL * on:
+                small += 1
+                if small == 2:
+                    break
+            else:
+                small = 0
+
+
+@njit(cache=True)
+def expmv_mixed(F, a, d, nrm, t, v, out, w1, w2, fl):
+    """``exp(t A) v`` in increment form: ``F[out + i]`` is the increment to ``v_i``
+    where ``F[fl + i] == 1``, the value itself where 0 (a strongly decaying row of
+    the Pade fallback, see :func:`solvers._linalg.expm2_inc_nb`). Lets the caller
+    add increments to a state with compensated sums."""
+    x = nrm * abs(t)
+    if x > EXPMV_FALLBACK:
+        M = np.empty((d, d))
+        for i in range(d):
+            for k in range(d):
+                M[i, k] = F[a + i * d + k]
+        S, f, _, _ = expm2_inc_nb(M, t, 0)
+        for i in range(d):
+            s = 0.0
+            for k in range(d):
+                s += S[i, k] * F[v + k]
+            F[out + i] = s
+            F[fl + i] = f[i]
+        return
+    for i in range(d):
+        F[fl + i] = 1.0
+    if x == 0.0:
+        for i in range(d):
+            F[out + i] = 0.0
+    else:
+        _expmv_taylor_inc(F, a, d, x, t, v, out, w1, w2)

@@ -1,7 +1,8 @@
 """Hot loop of the exact piecewise-affine engine (numba).
 
 ``run`` advances from schedule edge to schedule edge, propagating with
-cached matrix exponentials (``expmv`` on truncated intervals), locating
+cached matrix exponentials (``expmv`` on truncated intervals; the steps
+themselves are in :mod:`solvers._kern_step`), locating
 guard crossings on the closed-form solution and selecting the consistent
 mode after every event, all in compiled code. It returns to Python only to
 ask for something (a mode not derived yet, a reset map not known yet, more
@@ -20,16 +21,16 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._kern_layout import (F_MAXSTEP, F_T, F_TEND, F_TPEND, F_ZWIN, I_CPE, I_CPG, I_CPH,
-                           I_CTRL, I_FINAL, I_FMF, I_FS0, I_FS1, I_FS2, I_FS3, I_FULL,
-                           I_FW1, I_FW2, I_FWV, I_FWV2, I_FX, I_FXC, I_FXP, I_FXQ, I_FY0,
-                           I_FYA, I_FYB, I_FYS, I_FZ, I_HITS, I_ICNT, I_IINFO, I_IMI, I_IRI,
-                           I_K, I_LF, I_LI, I_M, I_MAXEV, I_MODE, I_N, I_N1, I_NB, I_NE,
-                           I_NEED_A, I_NEED_B, I_NEED_C, I_NLOC, I_NR, I_NS,
-                           I_NSTEPS, I_NSW, I_NW, I_OG, I_OM, I_ONG, I_ONM, I_PEND,
-                           I_PEND_FORCED, I_PEND_OLD, I_PEND_SW, I_RESETMODE, I_TEV,
-                           I_USETEV, I_ZCNT, I_ZPOS)
+from ._kern_layout import (F_MAXSTEP, F_T, F_TEND, F_TPEND, F_ZWIN, I_CPG, I_CTRL, I_FCMP,
+                           I_FINAL, I_FMF, I_FS0, I_FULL, I_FW1, I_FW2, I_FWV, I_FWV2, I_FX,
+                           I_FXC, I_FXP, I_FXQ, I_FY0, I_FZ, I_HITS, I_ICNT, I_IINFO, I_IMI,
+                           I_IRI, I_K, I_LF, I_LI, I_M, I_MAXEV, I_MODE, I_N, I_N1, I_NB, I_NE,
+                           I_NEED_A, I_NEED_B, I_NEED_C, I_NLOC, I_NR, I_NS, I_NSTEPS, I_NSW,
+                           I_NW, I_OAL, I_OG, I_ONG, I_PEND, I_PEND_FORCED, I_PEND_OLD,
+                           I_PEND_SW, I_RESETMODE, I_TEV, I_USETEV, I_ZCNT, I_ZPOS)
 from ._kern_math import copyv, expmv, mv
+from ._kern_step import (acc, advance, energy, noise, products, push_sample, state_at,
+                         step_cached)
 from ._kernel_scan import cache_fill, cache_lookup, nsub_for, scan
 from ._kernel_select import (SEL_INCONSISTENT, SEL_NEED_MODE, SEL_NEED_RESET, apply_reset,
                              lookup_mode, lookup_reset, select)
@@ -40,55 +41,6 @@ KIND_SCHEDULE, KIND_GUARD = 0, 1
 # return codes
 DONE, NEED_MODE, NEED_RESET, BUF_SAMPLES, BUF_EVENTS, BUF_RESETS = 0, 1, 2, 3, 4, 5
 ZENO, INCONSISTENT, MAX_EVENTS = -1, -2, -3
-
-
-@njit(cache=True)
-def _products(F, y, n1, w):
-    """``F[w:] = vech(y y^T)`` (upper triangle, row by row) of ``y = F[y:y+n1]``."""
-    p = 0
-    for i in range(n1):
-        for j in range(i, n1):
-            F[w + p] = F[y + i] * F[y + j]
-            p += 1
-
-
-@njit(cache=True)
-def _push_sample(SF, SI, I, t, F, z, N, mi):
-    k = I[I_NS]
-    SF[0, k] = t
-    for i in range(N):
-        SF[1 + i, k] = F[z + i]
-    SI[k] = mi
-    I[I_NS] = k + 1
-
-
-@njit(cache=True)
-def _energy(F, I, mi, z0, tau, out):
-    """``F[out+n:]`` = exact energies at ``tau`` into mode ``mi`` from state ``F[z0:]``
-    (``y0`` must already hold ``[x0, 1]``)."""
-    n, m, n1, nw, nb = I[I_N], I[I_M], I[I_N1], I[I_NW], I[I_NB]
-    mb = I[I_FMF] + mi * I[I_LF]
-    wv, wv2 = I[I_FWV], I[I_FWV2]
-    _products(F, I[I_FY0], n1, wv)
-    for r in range(m):
-        F[wv + nw + r] = 0.0
-    expmv(F, mb + I[I_OG], nb, F[mb + I[I_ONG]], tau, wv, wv2, I[I_FW1], I[I_FW2])
-    for r in range(m):
-        F[out + n + r] = F[z0 + n + r] + F[wv2 + nw + r]
-
-
-@njit(cache=True)
-def _state_at(F, I, mi, z0, tau, out):
-    """``F[out:]`` = exact ``[x, E]`` at ``tau`` into mode ``mi`` from ``F[z0:]`` (dense output)."""
-    n, n1 = I[I_N], I[I_N1]
-    mb = I[I_FMF] + mi * I[I_LF]
-    y0, s1 = I[I_FY0], I[I_FS1]
-    copyv(F, z0, y0, n)
-    F[y0 + n] = 1.0
-    expmv(F, mb + I[I_OM], n1, F[mb + I[I_ONM]], tau, y0, s1, I[I_FS2], I[I_FS3])
-    copyv(F, s1, out, n)
-    if I[I_M] > 0:
-        _energy(F, I, mi, z0, tau, out)
 
 
 @njit(cache=True)
@@ -105,7 +57,7 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
     ctrl_mask = I[I_CTRL]
     use_t_eval = I[I_USETEV] == 1
     x, xp, z = I[I_FX], I[I_FXP], I[I_FZ]
-    y0, ya, yb, ys = I[I_FY0], I[I_FYA], I[I_FYB], I[I_FYS]
+    y0 = I[I_FY0]
     wv, wv2, w1, w2 = I[I_FWV], I[I_FWV2], I[I_FW1], I[I_FW2]
     s0 = I[I_FS0]
     xq, xc, info = I[I_FXQ], I[I_FXC], I[I_IINFO]
@@ -118,6 +70,7 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
             old_mi = I[I_PEND_OLD]
             forced = I[I_PEND_FORCED]
             old_key = I[I[I_IMI] + old_mi * I[I_LI]] if old_mi >= 0 else forced
+            noise(F, I, old_mi, xp)
             code = select(F, I, old_key, forced, xp, xc, reset_mode == 1 and pend != P_INIT)
             if code == SEL_NEED_MODE:
                 I[I_NEED_A] = I[info]
@@ -153,9 +106,13 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
                 return BUF_RESETS
             t = F[F_TPEND]
             if n_smp == 2:
-                _push_sample(SF, SI, I, t, F, xp, N, old_mi)
+                push_sample(SF, SI, I, t, F, xp, N, old_mi)
             if n_smp > 0:
-                _push_sample(SF, SI, I, t, F, xq, N, new_mi)
+                push_sample(SF, SI, I, t, F, xq, N, new_mi)
+            cm = I[I_FCMP]
+            for i in range(N):
+                if F[xq + i] != F[xp + i]:
+                    F[cm + i] = 0.0            # a jump: the old low part is void
             copyv(F, xq, x, N)
             F[F_T] = t
             I[I_MODE] = new_mi
@@ -210,13 +167,13 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
                     I[I_NEED_C] = need
                     return BUF_SAMPLES
                 for _ in range(need):        # points at t_end after an event there
-                    _push_sample(SF, SI, I, t_eval[I[I_TEV]], F, x, N, mi)
+                    push_sample(SF, SI, I, t_eval[I[I_TEV]], F, x, N, mi)
                     I[I_TEV] += 1
             elif I[I_FINAL] == 0:
                 if I[I_NS] + 1 > SF.shape[1]:
                     I[I_NEED_C] = 1
                     return BUF_SAMPLES
-                _push_sample(SF, SI, I, t, F, x, N, mi)
+                push_sample(SF, SI, I, t, F, x, N, mi)
             I[I_FINAL] = 1
             return DONE
         # --- next interval [t, t_next] ---
@@ -265,20 +222,20 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
                 te = t_eval[kq]
                 if te > t_stop or (te == t_stop and not (j < 0 and is_last)):
                     break
-                _state_at(F, I, mi, x, max(te - t, 0.0), s0)
-                _push_sample(SF, SI, I, te, F, s0, N, mi)
+                state_at(F, I, mi, x, max(te - t, 0.0), s0)
+                push_sample(SF, SI, I, te, F, s0, N, mi)
                 kq += 1
             I[I_TEV] = kq
-            copyv(F, x, y0, n)               # _state_at reused y0
+            copyv(F, x, y0, n)               # state_at reused y0
             F[y0 + n] = 1.0
         if j >= 0:
-            # guard crossing at t + tau: x from the root search, E exactly
-            copyv(F, ys, xp, n)
+            # guard crossing at t + tau: x (as an increment, like E) and E exactly
+            advance(F, I, mi, tau, x, xp)
             if m > 0:
                 t0 = 0.0
                 if crow >= 0 and I[I[I_ICNT]] > 0:
                     # whole sub-steps with the cached exp(G h/nsub), then expmv
-                    _products(F, y0, n1, wv)
+                    products(F, y0, n1, wv)
                     for r in range(m):
                         F[wv + nw + r] = 0.0
                     for _ in range(I[I[I_ICNT]]):
@@ -286,10 +243,12 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
                         copyv(F, wv2, wv, nb)
                     t0 = I[I[I_ICNT]] * (h / nsub)
                     expmv(F, mb + I[I_OG], nb, F[mb + I[I_ONG]], tau - t0, wv, wv2, w1, w2)
+                    alpha = F[mb + I[I_OAL]]
                     for r in range(m):
-                        F[xp + n + r] = F[x + n + r] + F[wv2 + nw + r]
+                        acc(F, I[I_FCMP], n + r, F[x + n + r], F[wv2 + nw + r] / alpha,
+                             xp + n + r)
                 else:
-                    _energy(F, I, mi, x, tau, xp)
+                    energy(F, I, mi, x, tau, xp, True)
             sw = I[irow + 3 + 2 * j]
             F[F_TPEND] = t_ev
             I[I_PEND] = P_GUARD
@@ -300,24 +259,13 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
         # no crossing: step to the interval end
         if h > 0.0:
             if crow >= 0:
-                mv(F, crow + I[I_CPH], n1, y0, yb)
-            elif I[irow + 1] > 0:
-                copyv(F, ya, yb, n1)            # y(h) left by the scan
+                step_cached(F, I, crow, x, z)
             else:
-                expmv(F, mb + I[I_OM], n1, F[mb + I[I_ONM]], h, y0, yb, w1, w2)
-            copyv(F, yb, z, n)
-            if m > 0:
-                if crow >= 0:
-                    _products(F, y0, n1, wv)
-                    for r in range(m):
-                        s = F[x + n + r]
-                        base = crow + I[I_CPE] + r * nw
-                        for p in range(nw):
-                            s += F[base + p] * F[wv + p]
-                        F[z + n + r] = s
-                else:
-                    _energy(F, I, mi, x, h, z)
+                advance(F, I, mi, h, x, z)
+                if m > 0:
+                    energy(F, I, mi, x, h, z, True)
             copyv(F, z, x, N)
+            noise(F, I, mi, x)
         F[F_T] = t_next
         I[I_FULL] = 1
         if is_edge:

@@ -19,13 +19,13 @@ import math
 
 from numba import njit
 
-from ._kern_layout import (F_ATOL, F_REL, I_CPE, I_CPG, I_CPH, I_CPS, I_FCF, I_FDA, I_FMF,
-                           I_FSA, I_FTH, I_FW1, I_FW2, I_FYA, I_FYB, I_FYBUF, I_FY0, I_FYS,
-                           I_GS, I_ICI, I_ICNT, I_IMI, I_LC, I_LCI, I_LF, I_LI, I_M,
-                           I_N1, I_NB, I_NEXPM, I_NSUBMIN, I_NW, I_OG, I_OGD, I_OM, I_ONM,
-                           I_OOM, I_S)
-from ._kern_math import copyv, expmv, mv, rdot
-from ._linalg import expm_nb, matmul_nb
+from ._kern_layout import (F_DT, F_REL, I_CPE, I_CPG, I_CPH, I_CPS, I_FCF, I_FDA,
+                           I_FFL, I_FMF, I_FSA, I_FSG, I_FTH, I_FW1, I_FW2, I_FYA, I_FYB,
+                           I_FYBUF, I_FY0, I_FYS, I_GS, I_ICI, I_ICNT, I_IMI, I_LC, I_LCI,
+                           I_LF, I_LI, I_M, I_N, I_N1, I_NB, I_NEXPM, I_NSUBMIN, I_NW, I_OAL,
+                           I_OG, I_OGD, I_OM, I_ONM, I_OOM, I_S)
+from ._kern_math import copyv, expmv, mvinc, rdot
+from ._linalg import expm2_inc_nb, expm2_nb, expm_nb
 
 EPS = 2.220446049250313e-16
 MAX_SUB = 1024
@@ -69,9 +69,11 @@ def cache_fill(F, I, mi, h, nsub):
     """Compute and cache the propagators of ``(mi, h)``; returns the cache row.
 
     The row holds ``h``, ``expm(M h/nsub)`` (+CPS), ``expm(M h)`` (+CPH),
-    ``expm(G h/nsub)`` (+CPG) and the energy rows of ``expm(G h)`` (+CPE);
-    slots are reused round-robin. Pade exponentials (allocating), once per
-    (mode, interval length).
+    ``expm(G h/nsub)`` (+CPG, with the stored, alpha-scaled ``G``) and the
+    energy rows of ``expm(G h)`` (+CPE, unscaled); slots are reused
+    round-robin. Pade exponentials (allocating), once per (mode, interval
+    length); ``expm(. h)`` is not the ``nsub``-th power of ``expm(. h/nsub)``
+    by plain squaring (that amplifies the rounding of slow modes).
     """
     n1, nw, nb, m, S = I[I_N1], I[I_NW], I[I_NB], I[I_M], I[I_S]
     mb = I[I_FMF] + mi * I[I_LF]
@@ -79,30 +81,36 @@ def cache_fill(F, I, mi, h, nsub):
     s = I[ci + 1]
     crow = I[I_FCF] + (mi * S + s) * I[I_LC]
     F[crow] = h
-    for which in range(2 if m > 0 else 1):
-        d = n1 if which == 0 else nb
-        off = mb + (I[I_OM] if which == 0 else I[I_OG])
-        A = F[off:off + d * d].copy().reshape((d, d))
-        P = expm_nb(A, h / nsub)
+    alpha = F[mb + I[I_OAL]]
+    lq = 0
+    while (1 << lq) < nsub:
+        lq += 1
+    A = F[mb + I[I_OM]:mb + I[I_OM] + n1 * n1].copy().reshape((n1, n1))
+    if (1 << lq) == nsub:                      # one Pade approximant for both
+        Sa, fa, Sb, fb = expm2_inc_nb(A, h / nsub, lq)
+    else:
+        Sa, fa, _, _ = expm2_inc_nb(A, h / nsub, 0)
+        Sb, fb, _, _ = expm2_inc_nb(A, h, 0)
+    I[I_NEXPM] += 1
+    for i in range(n1):
+        F[crow + I[I_CPS] + n1 * n1 + i] = fa[i]
+        F[crow + I[I_CPH] + n1 * n1 + i] = fb[i]
+        for k in range(n1):
+            F[crow + I[I_CPS] + i * n1 + k] = Sa[i, k]
+            F[crow + I[I_CPH] + i * n1 + k] = Sb[i, k]
+    if m > 0:
+        G = F[mb + I[I_OG]:mb + I[I_OG] + nb * nb].copy().reshape((nb, nb))
+        if (1 << lq) == nsub:
+            P, Q = expm2_nb(G, h / nsub, lq)
+        else:
+            P, Q = expm_nb(G, h / nsub), expm_nb(G, h)
         I[I_NEXPM] += 1
-        Q = P.copy()
-        tmp = P.copy()
-        q = 1
-        while q < nsub:
-            matmul_nb(Q, Q, tmp)
-            Q, tmp = tmp, Q
-            q *= 2
-        for i in range(d):
-            for k in range(d):
-                if which == 0:
-                    F[crow + I[I_CPS] + i * d + k] = P[i, k]
-                    F[crow + I[I_CPH] + i * d + k] = Q[i, k]
-                else:
-                    F[crow + I[I_CPG] + i * d + k] = P[i, k]
-        if which == 1:
-            for r in range(m):
-                for p in range(nw):
-                    F[crow + I[I_CPE] + r * nw + p] = Q[nw + r, p]
+        for i in range(nb):
+            for k in range(nb):
+                F[crow + I[I_CPG] + i * nb + k] = P[i, k]
+        for r in range(m):
+            for p in range(nw):
+                F[crow + I[I_CPE] + r * nw + p] = Q[nw + r, p] / alpha
     I[ci + 2 + s] = nsub
     I[ci + 1] = (s + 1) % S
     if I[ci] < S:
@@ -201,11 +209,11 @@ def scan(F, I, mi, h, tabs, crow, nsub):
     holds ``y(tau)`` and ``I[icnt]`` the sub-step index; otherwise
     ``F[ya:]`` holds ``y(h)``.
     """
-    n1, gs = I[I_N1], I[I_GS]
-    rel, atol = F[F_REL], F[F_ATOL]
+    n, n1, gs = I[I_N], I[I_N1], I[I_GS]
+    rel, dt = F[F_REL], F[F_DT]
     y0, ya, yb, ys = I[I_FY0], I[I_FYA], I[I_FYB], I[I_FYS]
     w1, w2 = I[I_FW1], I[I_FW2]
-    th, sa, da = I[I_FTH], I[I_FSA], I[I_FDA]
+    th, sa, da, fl, sg = I[I_FTH], I[I_FSA], I[I_FDA], I[I_FFL], I[I_FSG]
     mb = I[I_FMF] + mi * I[I_LF]
     ma = mb + I[I_OM]
     nrm = F[mb + I[I_ONM]]
@@ -221,7 +229,11 @@ def scan(F, I, mi, h, tabs, crow, nsub):
         tol = 0.0
         for i in range(n1):
             tol += F[gb + 3 * n1 + i] * abs(F[ya + i])
-        tol = rel * tol + atol * F[gb + 5 * n1]
+        f = 0.0
+        for i in range(n):
+            f += F[gb + 3 * n1 + i] * F[sg + i]
+        F[fl + j] = f                           # noise of the guard from the state's noise
+        tol = rel * tol + F[fl + j] + dt * abs(F[da + j])
         if F[sa + j] > tol:
             # violated at the start (after a reset): fires now
             copyv(F, ya, ys, n1)
@@ -233,7 +245,7 @@ def scan(F, I, mi, h, tabs, crow, nsub):
         a = q * dt
         b = h if q == nsub - 1 else (q + 1) * dt
         if crow >= 0:
-            mv(F, crow + I[I_CPS], n1, ya, yb)
+            mvinc(F, crow + I[I_CPS], n1, ya, yb)
         else:
             expmv(F, ma, n1, nrm, b - a, ya, yb, w1, w2)
         jbest = -1
@@ -246,7 +258,7 @@ def scan(F, I, mi, h, tabs, crow, nsub):
             tol = 0.0
             for i in range(n1):
                 tol += F[gb + 3 * n1 + i] * max(abs(F[ya + i]), abs(F[yb + i]))
-            tol = rel * tol + atol * F[gb + 5 * n1]
+            tol = rel * tol + F[fl + j]
             if sb > F[th + j] + tol or (F[da + j] > 0.0 and db < 0.0):
                 tau = _crossing_in(F, I, ma, nrm, a, b, F[sa + j], F[da + j], sb, db,
                                    F[th + j] + tol, F[th + j], gb, d, tol_t)

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._kern_layout import (I_FMF, I_FRF, I_GS, I_IBITS, I_IINFO, I_IMI, I_IRI, I_IVIS, I_LF,
-                           I_LI, I_M, I_N, I_N1, I_NMODES, I_NRES, I_OGD, F_ATOL, F_REL, I_AUTO)
+from ._kern_layout import (F_DT, F_REL, I_AUTO, I_FMF, I_FRF, I_FSG, I_GS, I_IBITS,
+                           I_IINFO, I_IMI, I_IRI, I_IVIS, I_LF, I_LI, I_M, I_N, I_N1, I_NMODES,
+                           I_NRES, I_OGD)
 
 SEL_OK, SEL_NEED_MODE, SEL_NEED_RESET, SEL_INCONSISTENT = 0, 1, 2, 3
 MAX_COMBO_BITS = 12
@@ -50,10 +51,13 @@ def violators(F, I, mi, x):
     """Bit mask of the switches whose guards in mode ``mi`` are violated at ``F[x:]``.
 
     With ``s = dir * g``: violated when ``s > tol``, or ``|s| <= tol`` and
-    ``ds/dt`` along the mode's flow exceeds its round-off tolerance.
+    ``ds/dt`` along the mode's flow exceeds its round-off tolerance. ``tol``
+    is the scale-aware noise of :func:`solvers.selection.guard_noise` with the
+    state noise at ``F[I_FSG:]`` (set at the event by the kernel).
     """
     n, n1, gs = I[I_N], I[I_N1], I[I_GS]
-    rel, atol = F[F_REL], F[F_ATOL]
+    rel, dt = F[F_REL], F[F_DT]
+    sg = I[I_FSG]
     row = I[I_FMF] + mi * I[I_LF] + I[I_OGD]
     irow = I[I_IMI] + mi * I[I_LI]
     mask = 0
@@ -62,22 +66,21 @@ def violators(F, I, mi, x):
         d = float(I[irow + 2 + 2 * j])
         s = F[b + n]
         tol = F[b + 3 * n1 + n]
+        fl = 0.0
+        sd = F[b + n1 + n]
+        tol_d = F[b + 4 * n1 + n]
         for i in range(n):
             s += F[b + i] * F[x + i]
             tol += F[b + 3 * n1 + i] * abs(F[x + i])
+            fl += F[b + 3 * n1 + i] * F[sg + i]
+            sd += F[b + n1 + i] * F[x + i]
+            tol_d += F[b + 4 * n1 + i] * abs(F[x + i])
         s *= d
-        tol = rel * tol + atol * F[b + 5 * n1]
+        sd *= d
+        tol = rel * tol + fl + dt * abs(sd)
         bit = 1 << I[irow + 3 + 2 * j]
-        if s > tol:
+        if s > tol or (s >= -tol and sd > rel * tol_d):
             mask |= bit
-        elif s >= -tol:
-            sd = F[b + n1 + n]
-            tol_d = F[b + 4 * n1 + n]
-            for i in range(n):
-                sd += F[b + n1 + i] * F[x + i]
-                tol_d += F[b + 4 * n1 + i] * abs(F[x + i])
-            if d * sd > rel * tol_d:
-                mask |= bit
     return mask
 
 

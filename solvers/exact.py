@@ -13,11 +13,11 @@ from . import _kern_layout as LY
 from . import _kernel as K
 from ._common import EngineOutput, ModeCache, NotAffineError, switches_text
 from .affine import augment, quadratic_generator
+from .selection import REL_GUARD_TOL, REL_STATE_TOL, time_resolution
 
 __all__ = ["run_exact"]
 
 NSUB_MIN = 4           # sub-steps per interval scanned for guard crossings
-REL_GUARD_TOL = 1e-10  # relative round-off tolerance of guard values
 
 
 def _grow(a, size, axis=0):
@@ -27,6 +27,16 @@ def _grow(a, size, axis=0):
     out = np.zeros(shape, dtype=a.dtype)
     out[tuple(slice(0, k) for k in a.shape)] = a
     return out
+
+
+def _integrand_scale(G, nw):
+    """Power of two ``alpha`` with ``alpha * ||H||_1 <= ||K||_1`` for ``G = [[K, 0], [H, 0]]``
+    (1 if ``H`` is already the smaller)."""
+    nk = np.abs(G[:nw, :nw]).sum(axis=0).max() if nw else 0.0
+    nh = np.abs(G[nw:, :nw]).sum(axis=0).max() if G.shape[0] > nw else 0.0
+    if nh <= nk or nk == 0.0:
+        return 1.0
+    return float(2.0 ** np.floor(np.log2(nk / nh)))
 
 
 class _Tables:
@@ -52,6 +62,9 @@ class _Tables:
         for k in range(2):
             o0, o1 = old.fvec[k], self.lay.fvec[k]
             self.F[o1:o1 + self.N] = F0[o0:o0 + self.N]
+        self.lay.xscale(self.F)[:] = old.xscale(F0)
+        self.lay.xnoise(self.F)[:] = old.xnoise(F0)
+        self.lay.xcomp(self.F)[:] = old.xcomp(F0)
         for i, r in enumerate(self.rows):
             self._write(i, *r)
         for i, r in enumerate(self.resets):
@@ -59,14 +72,20 @@ class _Tables:
 
     def _write(self, i, mask, M, G, om, guards):
         L = self.lay
-        n, n1, nb = self.n, L.n1, L.nb
+        n, n1, nb, nw = self.n, L.n1, L.nb, L.nw
         row = L.MF(self.F)[i]
         row[:] = 0.0
         row[L.om:L.om + n1 * n1] = M.ravel()
-        row[L.og:L.og + nb * nb] = G.ravel()
+        # integrand rows scaled by a power of two to the norm of the products'
+        # generator: they would otherwise set the Taylor/Pade scaling alone
+        alpha = _integrand_scale(G, nw)
+        Gs = G.copy()
+        Gs[nw:] *= alpha
+        row[L.og:L.og + nb * nb] = Gs.ravel()
         row[L.oom] = om
         row[L.onm] = np.abs(M).sum(axis=0).max()
-        row[L.ong] = np.abs(G).sum(axis=0).max()
+        row[L.ong] = np.abs(Gs).sum(axis=0).max()
+        row[L.oal] = alpha
         mi = L.MI(self.I)[i]
         mi[:] = 0
         mi[0], mi[1] = mask, len(guards)
@@ -150,8 +169,11 @@ def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched
     F[LY.F_T] = F[LY.F_TPEND] = t0
     F[LY.F_TEND], F[LY.F_MAXSTEP], F[LY.F_REL], F[LY.F_ATOL], F[LY.F_ZWIN] = (
         t1, max_step, REL_GUARD_TOL, atol, zeno_window)
+    F[LY.F_RELX], F[LY.F_DT] = REL_STATE_TOL, time_resolution(t0, t1)
     tabs.lay.x(F, "cur")[:] = x0
     tabs.lay.x(F, "pend")[:] = x0
+    tabs.lay.xscale(F)[:] = np.abs(x0[:n])
+    tabs.lay.xnoise(F)[:] = REL_STATE_TOL * np.abs(x0[:n])
     I[LY.I_PEND], I[LY.I_PEND_OLD], I[LY.I_PEND_FORCED], I[LY.I_FULL] = K.P_INIT, -1, key0, 1
     I[LY.I_CTRL], I[LY.I_AUTO], I[LY.I_NSUBMIN] = cache.ctrl_mask, cache.auto_mask, NSUB_MIN
     I[LY.I_MAXEV], I[LY.I_USETEV] = max_events, int(use_t_eval)

@@ -176,8 +176,9 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
     method : {"Radau", "BDF", "LSODA"}
         Solver of the stiff engine.
     rtol, atol : float
-        Stiff engine tolerances; ``atol`` is also the absolute round-off
-        tolerance of guard values (times ``sum |c|``).
+        Stiff engine tolerances; ``atol`` is also the absolute tolerance of
+        guards without ``c``. Affine guards are judged on a scale-aware noise
+        level (:func:`solvers.selection.guard_noise`), whatever their scaling.
     max_step : float
         Longest step (stiff) or propagation interval (exact).
     max_events : int

@@ -9,7 +9,9 @@ Rules (shared with the compiled version in :mod:`solvers._kernel_select`):
    ``s = direction * g``, the guard is violated when ``s > tol``, or when
    ``|s| <= tol`` (a tie) and ``ds/dt > 0`` along the candidate's own
    flow (exact for affine guards: ``c @ (A x + b)``). Flip every violated
-   switch and repeat.
+   switch and repeat. ``tol`` is the noise of ``s`` itself (see
+   :func:`guard_noise`), so it scales with the guard: a guard ``10^12 i - 0.7``
+   is not a tie at ``i = 0``.
 3. If the flips cycle back to a key already tried, try the combinations
    of all the switches involved, fewest flips from the forced key first.
 4. Phase 1 judges candidates on the state at the event. Only if no mode is
@@ -34,10 +36,57 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["InconsistentModeError", "violators", "select_mode"]
+__all__ = ["InconsistentModeError", "violators", "select_mode", "guard_noise",
+           "state_noise", "time_resolution"]
 
 MAX_COMBO_BITS = 12
-REL_GUARD_TOL = 1e-10
+REL_GUARD_TOL = 1e-10       # round-off of a guard value, relative to its terms
+REL_STATE_TOL = 2.0 ** -40  # noise of a state near 0, relative to its largest |x| so far
+EPS = 2.220446049250313e-16
+
+
+def time_resolution(t0, t1):
+    """Time resolution of a run over ``[t0, t1]``: a few ulps of its largest time."""
+    return 4.0 * EPS * max(abs(t0), abs(t1))
+
+
+def state_noise(xscale, rate=None, dt=0.0):
+    """Noise of each state at an event: round-off near 0 relative to its largest
+    ``|x|`` so far (``REL_STATE_TOL * xscale``), plus what it moves within the
+    time resolution ``dt`` in the flow that led there (``dt |dx/dt|``: the
+    residual of a located crossing).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> state_noise(np.array([2.0 ** 40]), np.array([-1e4]), 1e-16).tolist()
+    [1.000000000001]
+    """
+    out = REL_STATE_TOL * np.abs(xscale)
+    if rate is not None:
+        out = out + dt * np.abs(rate)
+    return out
+
+
+def guard_noise(c, d, x, xnoise, sd, rel=REL_GUARD_TOL, dt=0.0):
+    """Noise level of an affine guard value ``g = c @ x + d`` (scale-aware).
+
+    The round-off of ``g`` at ``x`` (``rel`` times its terms), the states'
+    own noise seen through the guard (``|c| @ xnoise``, see
+    :func:`state_noise`) and what ``g`` moves within the time resolution
+    ``dt`` (``|dg/dt| dt``). Every part scales with ``c`` and ``d``, unlike
+    an absolute state tolerance times ``sum |c|``, which at ``|c| ~ 3e12``
+    (a node held by a 1 Gohm leak) exceeded a diode's 0.7 V.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> c, x = np.array([3e12]), np.array([0.0])
+    >>> bool(guard_noise(c, -0.7, x, state_noise(np.array([1e-3])), 0.0) < 0.01)
+    True
+    """
+    ac = np.abs(c)
+    return rel * (ac @ np.abs(x) + abs(d)) + ac @ np.abs(xnoise) + abs(sd) * dt
 
 
 class InconsistentModeError(RuntimeError):
@@ -49,14 +98,13 @@ class InconsistentModeError(RuntimeError):
         self.involved = involved
 
 
-def _guard_terms(mode, g, t, x, n, rel, atol):
+def _guard_terms(mode, g, t, x, n, rel, atol, xnoise, dt):
     """``(s, tol, ds/dt, tol_d)`` of one guard with ``s = direction * g``."""
     d = float(g.direction)
     if g.c is not None:
         c = np.asarray(g.c, dtype=float)
         xd = x[:n]
         s = d * (c @ xd + g.d)
-        tol = rel * (np.abs(c) @ np.abs(xd) + abs(g.d)) + atol * np.abs(c).sum()
         if mode.affine is not None:
             A, b = (np.asarray(v, dtype=float) for v in mode.affine)
             f = A @ xd + b
@@ -64,7 +112,9 @@ def _guard_terms(mode, g, t, x, n, rel, atol):
         else:
             f = np.asarray(mode.rhs(t, x), dtype=float)[:n]
             tol_d = rel * (np.abs(c) @ np.abs(f))
-        return s, tol, d * (c @ f), tol_d
+        sd = d * (c @ f)
+        xn = state_noise(xd) if xnoise is None else xnoise
+        return s, guard_noise(c, g.d, xd, xn, sd, rel, dt), sd, tol_d
     # general guard: derivative by a central difference along the flow
     s = d * float(g.fun(t, x))
     f = np.asarray(mode.rhs(t, x), dtype=float)
@@ -75,19 +125,25 @@ def _guard_terms(mode, g, t, x, n, rel, atol):
     return s, atol, sd, 1e-6 * (abs(gp) + abs(gm)) / (2 * dt)
 
 
-def violators(mode, t, x, n, rel=REL_GUARD_TOL, atol=1e-10):
-    """Bit mask of the switches whose guards in ``mode`` are violated at ``(t, x)``."""
+def violators(mode, t, x, n, rel=REL_GUARD_TOL, atol=1e-10, xnoise=None, dt=0.0):
+    """Bit mask of the switches whose guards in ``mode`` are violated at ``(t, x)``.
+
+    ``xnoise`` (noise of each dynamic state, :func:`state_noise`; default
+    from ``|x|``) and ``dt`` (time resolution) set the noise of affine guards
+    (:func:`guard_noise`); ``atol`` is the absolute tolerance of guards
+    without ``c``.
+    """
     mask = 0
     for g in mode.guards:
-        s, tol, sd, tol_d = _guard_terms(mode, g, t, x, n, rel, atol)
+        s, tol, sd, tol_d = _guard_terms(mode, g, t, x, n, rel, atol, xnoise, dt)
         if s > tol or (s >= -tol and sd > tol_d):
             mask |= 1 << g.switch
     return mask
 
 
-def _phase(get_mode, old, forced, auto_mask, t, x, n, state_for, rel, atol):
+def _phase(get_mode, old, forced, auto_mask, t, x, n, state_for, rel, atol, xnoise, dt):
     def check(key):
-        return violators(get_mode(key), t, state_for(old, key), n, rel, atol)
+        return violators(get_mode(key), t, state_for(old, key), n, rel, atol, xnoise, dt)
 
     visited = {forced}
     key, involved = forced, 0
@@ -118,7 +174,7 @@ def _phase(get_mode, old, forced, auto_mask, t, x, n, state_for, rel, atol):
 
 
 def select_mode(get_mode, old, forced, auto_mask, t, x, n, *, reset=None,
-                rel=REL_GUARD_TOL, atol=1e-10):
+                rel=REL_GUARD_TOL, atol=1e-10, xnoise=None, dt=0.0):
     """Consistent key (bit mask) after an event.
 
     Parameters
@@ -135,6 +191,8 @@ def select_mode(get_mode, old, forced, auto_mask, t, x, n, *, reset=None,
         Number of dynamic states.
     reset : callable, optional
         ``reset(old, new, t, x) -> x`` on masks; enables phase 2.
+    rel, atol, xnoise, dt : float, float, ndarray or None, float
+        Guard noise: see :func:`violators`.
 
     Returns
     -------
@@ -146,13 +204,15 @@ def select_mode(get_mode, old, forced, auto_mask, t, x, n, *, reset=None,
     InconsistentModeError
     """
     x = np.asarray(x, dtype=float)
-    key, inv = _phase(get_mode, old, forced, auto_mask, t, x, n, lambda o, k: x, rel, atol)
+    key, inv = _phase(get_mode, old, forced, auto_mask, t, x, n, lambda o, k: x, rel, atol,
+                      xnoise, dt)
     if key is not None:
         return key
     if reset is not None:
         def state_for(o, k):
             return x if k == o else reset(o, k, t, x)
-        key, inv2 = _phase(get_mode, old, forced, auto_mask, t, x, n, state_for, rel, atol)
+        key, inv2 = _phase(get_mode, old, forced, auto_mask, t, x, n, state_for, rel, atol,
+                           xnoise, dt)
         if key is not None:
             return key
         inv |= inv2

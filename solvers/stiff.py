@@ -16,7 +16,8 @@ from scipy.integrate import BDF, LSODA, Radau
 from scipy.optimize import brentq
 
 from ._common import EngineOutput, switches_text
-from .selection import REL_GUARD_TOL, InconsistentModeError, select_mode
+from .selection import (REL_GUARD_TOL, InconsistentModeError, guard_noise, select_mode,
+                        state_noise, time_resolution)
 
 __all__ = ["run_stiff", "METHODS"]
 
@@ -26,10 +27,14 @@ EPS = np.finfo(float).eps
 
 
 class _Guards:
-    """Guard values ``s = direction * g`` of a mode, vectorized over samples."""
+    """Guard values ``s = direction * g`` of a mode, vectorized over samples.
 
-    def __init__(self, mode, n, atol):
-        self.mode, self.n, self.atol = mode, n, atol
+    ``xnoise`` (state noise at the segment start) and ``dt`` (time
+    resolution) set the scale-aware noise of affine guards.
+    """
+
+    def __init__(self, mode, n, atol, xnoise, dt):
+        self.mode, self.n, self.atol, self.xnoise, self.dt = mode, n, atol, xnoise, dt
         self.gs = mode.guards
 
     def s(self, j, t, x):
@@ -44,11 +49,16 @@ class _Guards:
             return g.direction * (np.asarray(g.c) @ xs[:self.n] + g.d)
         return np.array([g.direction * float(g.fun(t, xs[:, k])) for k, t in enumerate(ts)])
 
-    def tol(self, j, x):
+    def tol(self, j, x, t=None):
+        """Noise of guard ``j`` at ``x``; with ``t``, also what it moves within ``dt``."""
         g = self.gs[j]
         if g.c is not None:
-            c = np.abs(np.asarray(g.c, dtype=float))
-            return REL_GUARD_TOL * (c @ np.abs(x[:self.n]) + abs(g.d)) + self.atol * c.sum()
+            sd = 0.0
+            if t is not None:
+                f = np.asarray(self.mode.rhs(t, x), dtype=float)[:self.n]
+                sd = float(np.asarray(g.c, dtype=float) @ f)
+            return guard_noise(np.asarray(g.c, dtype=float), g.d, x[:self.n], self.xnoise, sd,
+                               REL_GUARD_TOL, self.dt)
         return self.atol
 
 
@@ -100,6 +110,8 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
     te_pos = 0
     status, message = 0, "The solver successfully reached the end of the integration interval."
     reset_fn = (lambda o, k, t, x: resets.apply(o, k, t, x)) if resets.active else None
+    xscale = np.abs(np.asarray(x0, dtype=float)[:n])     # running max |x| (guard noise)
+    dt_res = time_resolution(t0, t1)
 
     def sample(t, x, mask):
         ts.append(t)
@@ -113,17 +125,18 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
                 sample(te[te_pos], sol(te[te_pos]), mask)
             te_pos += 1
 
-    def segment(t, x, t_next, key):
+    def segment(t, x, t_next, key, xnoise):
         """Integrate in mode ``key`` from t toward t_next; stop at a crossing.
+        ``xnoise``: state noise at t (guard tolerances).
 
         Returns ``(t_stop, x_stop, fired_switch or -1, error message or None)``.
         """
         mode = cache.get(key)
-        G = _Guards(mode, n, atol)
+        G = _Guards(mode, n, atol, xnoise, dt_res)
         theta = np.empty(len(G.gs))
         for j in range(len(G.gs)):
             s0 = G.s(j, t, x)
-            if s0 > G.tol(j, x):
+            if s0 > G.tol(j, x, t):
                 return t, x, mode.guards[j].switch, None   # violated at start (a reset)
             theta[j] = max(s0, 0.0)
         kw = {} if mode.jac is None else {"jac": mode.jac}
@@ -135,6 +148,7 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
             if solver.status == "failed":
                 out = (solver.t, solver.y, -1, f"{method} failed at t={solver.t:.17g}: {msg}")
                 break
+            np.maximum(xscale, np.abs(solver.y[:n]), out=xscale)
             sol = solver.dense_output()
             t_fire, j = _first_crossing(G, theta, solver.t_old, solver.t, sol)
             if j >= 0:
@@ -153,9 +167,10 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
         return out
 
     t, x = float(t0), np.array(x0, dtype=float)
+    xnoise = state_noise(xscale)                          # state noise at the last event
     try:
         key = select_mode(cache.get, key0, key0, cache.auto_mask, t, x, n, rel=REL_GUARD_TOL,
-                          atol=atol)
+                          atol=atol, xnoise=xnoise, dt=dt_res)
     except InconsistentModeError as err:
         key = None
         status, message = -1, (f"no consistent initial mode at t={t:.17g}: switches involved "
@@ -167,7 +182,7 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
         t_next = sched_t[k_edge] if k_edge < sched_t.size else t1
         sw = -1
         if t_next > t:
-            t, x, sw, err = segment(t, x, t_next, key)
+            t, x, sw, err = segment(t, x, t_next, key, xnoise)
             if err is not None:
                 status, message = -1, err
                 break
@@ -183,9 +198,12 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
         else:
             break                                   # reached t1
         # --- event at t: select, reset, record ---
+        np.maximum(xscale, np.abs(x[:n]), out=xscale)
+        xnoise = state_noise(xscale, np.asarray(cache.get(key).rhs(t, x))[:n], dt_res)
         try:
             new_key = select_mode(cache.get, key, forced, cache.auto_mask, t, x, n,
-                                  reset=reset_fn, rel=REL_GUARD_TOL, atol=atol)
+                                  reset=reset_fn, rel=REL_GUARD_TOL, atol=atol,
+                                  xnoise=xnoise, dt=dt_res)
         except InconsistentModeError as err:
             if te is None:
                 sample(t, x, key)

@@ -101,6 +101,44 @@ def test_duty_one_is_shorted_leads_eq12_eq14(theta):
     assert_balanced(res)
 
 
+def open_leads_current(emf, Rm, R_leak, V_f, R_d):
+    """DC current of the all-off bridge with terminal leakage (closed form, hand-derived).
+
+    With symmetric leaks B sits at -emf/2; once that is below -V_f, Q2's body diode conducts
+    and clamps B: emf - Rm i = R_leak i + V_f + R_d i_d, i = i_d + (V_f + R_d i_d)/R_leak.
+    Otherwise the current closes through both leaks: i = emf / (Rm + 2 R_leak).
+    """
+    i = emf / (Rm + 2 * R_leak)
+    if R_leak * i <= V_f:
+        return i
+    A = np.array([[Rm + R_leak, R_d], [1.0, -(1.0 + R_d / R_leak)]])
+    i, i_d = np.linalg.solve(A, [emf - V_f, V_f / R_leak])
+    assert i_d > 0
+    return i
+
+
+@pytest.mark.parametrize("theta", [0.3, 0.852, 1.3])
+def test_duty_zero_is_open_leads_eq11(theta):
+    """Always off, capacitor above the back-EMF: only the leakage path carries current.
+
+    The damping is beq plus the leakage loss (closed form above): eq. 11 as R_leak -> oo.
+    """
+    w = 0.5
+    over = {"f_pwm": 1000.0, "duty": 0.0, "theta_k": theta, "omega_k": w, "V_uc0": 20.0}
+    res = simulate(BRAKING, 0.02, overrides=over)
+    sm = switched_model(BRAKING)
+    p = dict(zip(sm.table.names, sm.parameter_vector(over)))
+    want = ref.reduced_parameters_numeric(theta)
+    emf = want["keq"] * w
+    i = open_leads_current(emf, ref.TABLE_I["Rm"], p["R_leak"], p["V_f"], p["R_d"])
+    damping = res.ledger_over((0.01, 0.02)).supplied["omega_k"] / (0.01 * w * w)
+    assert damping == pytest.approx(want["beq"] + emf * i / w**2, rel=1e-9)
+    assert damping == pytest.approx(want["beq"], rel=1e-5)                     # eq. 11
+    assert res["Lm.f"][-1] == pytest.approx(i, rel=1e-6)
+    assert res.success
+    assert_balanced(res)
+
+
 def test_exact_and_stiff_engines_agree():
     over = {"f_pwm": 1600.0, "duty": 0.1, "omega_k": 1.5, "V_uc0": 20.0}   # discontinuous
     a, w = run(over, periods=6, per_period=50, solver="exact", t_min=0)

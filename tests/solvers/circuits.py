@@ -166,3 +166,129 @@ def push_back():
                                   [lin_guard(0, [1.0], 0.0, -1, "down")], down)}
     return HybridSystem(n_states=2, n_dynamic=1, controlled=[False], mode=modes,
                         switch_names=["relay"])
+
+
+def product_form(f, f0, g, g0):
+    """``(Q, L, c)`` of the product of two affine forms ``(f @ x + f0)(g @ x + g0)``."""
+    f, g = np.asarray(f, dtype=float), np.asarray(g, dtype=float)
+    Q = 0.5 * (np.outer(f, g) + np.outer(g, f))
+    return Q, f * g0 + g * f0, f0 * g0
+
+
+def _add(a, b):
+    return a[0] + b[0], a[1] + b[1], a[2] + b[2]
+
+
+def _damping(beta, n):
+    """``beta w^2`` with ``w = x[0]``, over ``n`` states."""
+    Q = np.zeros((n, n))
+    Q[0, 0] = beta
+    return Q, np.zeros(n), 0.0
+
+
+def stack_forms(forms):
+    """Stack ``(Q, L, c)`` triples into the ``quadratic`` arrays of a Mode."""
+    return (np.array([q for q, _, _ in forms]), np.array([lv for _, lv, _ in forms]),
+            np.array([c for _, _, c in forms], dtype=float))
+
+
+# A DC motor's coil (back-EMF ke*w, Rm, Lm) with the terminal leak resistors R of a
+# half-bridge (pwm_braking.yaml), w a momentum imposed by a dynamometer: rate exactly 0.
+COIL = dict(ke=5.45, Rm=1.6, L=3.29e-4, C=10.0, Vf=0.7, Rd=0.01, beta=4.55)
+
+
+def leak_charge_mode(R, p=COIL):
+    """Mode of the coil charging a capacitor through a diode (Vf, Rd) from terminal A,
+    returning through the leak R of terminal B, with the leak of A in parallel:
+    a fast current (eigenvalue ~ -2 R / L) coupled to the slow capacitor.
+
+    States ``[w, p, q]`` (imposed momentum, coil flux, charge); integrals
+    ``[supplied beta w^2 + ke w i, damping beta w^2, Rm i^2, diode, leak A, leak B]``. Returns
+    ``(A, b, quad, stored)`` with ``stored(x) = p^2/2L + q^2/2C``.
+    """
+    ke, Rm, L, C, Vf, Rd, beta = (p[k] for k in ("ke", "Rm", "L", "C", "Vf", "Rd", "beta"))
+    i = np.array([0.0, 1.0 / L, 0.0])                       # coil current
+    # node A: V_A = R/(R+Rd) (Rd i + q/C + Vf); diode current i3 = i - V_A/R
+    k = R / (R + Rd)
+    va, va0 = k * (Rd * i + np.array([0.0, 0.0, 1.0 / C])), k * Vf
+    i3, i30 = i - va / R, -va0 / R
+    emf = np.array([ke, 0.0, 0.0])
+    dp, dp0 = emf - Rm * i - va - R * i, -va0               # ke w - Rm i - V_A + V_B
+    A = np.array([np.zeros(3), dp, i3])
+    b = np.array([0.0, dp0, i30])
+    forms = [_add(product_form(emf, 0.0, i, 0.0), _damping(beta, 3)), _damping(beta, 3),
+             product_form(Rm * i, 0.0, i, 0.0), product_form(Rd * i3, Vf + Rd * i30, i3, i30),
+             product_form(va / R, va0 / R, va, va0), product_form(R * i, 0.0, i, 0.0)]
+    return A, b, stack_forms(forms), lambda x: x[1] ** 2 / (2 * L) + x[2] ** 2 / (2 * C)
+
+
+def leaky_diode(R, guard_scale=1.0, p=COIL):
+    """The coil with both terminal leaks R to ground and a diode D from ground to
+    terminal B (pwm_braking's DQ2): with D off the current is ``ke w / (Rm + 2R)``
+    and node B sits at ``-R i``; D turns on when that is below ``-Vf``.
+
+    Guards have ``|c| ~ R/L`` (3e12 at R = 1 Gohm); ``guard_scale`` multiplies
+    them (an equivalent guard). States ``[w, p]``; integrals
+    ``[supplied, damping beta w^2, Rm, leak A, leak B, diode]``.
+    """
+    ke, Rm, L, Vf, Rd, beta = (p[k] for k in ("ke", "Rm", "L", "Vf", "Rd", "beta"))
+    i = np.array([0.0, 1.0 / L])
+    emf = np.array([ke, 0.0])
+    # D on: node B at -(Vf + Rd i_d), i_d = kap (i - Vf/R) (the rest returns via leak B)
+    kap = 1.0 / (1.0 + Rd / R)
+    idd, idd0 = kap * i, -kap * Vf / R
+    vb, vb0 = Rd * idd, Vf + Rd * idd0                      # -V_B
+    sup, damp = _add(product_form(emf, 0.0, i, 0.0), _damping(beta, 2)), _damping(beta, 2)
+    off = stack_forms([sup, damp,
+                       product_form(Rm * i, 0.0, i, 0.0), product_form(R * i, 0.0, i, 0.0),
+                       product_form(R * i, 0.0, i, 0.0), (np.zeros((2, 2)), np.zeros(2), 0.0)])
+    on = stack_forms([sup, damp,
+                      product_form(Rm * i, 0.0, i, 0.0), product_form(R * i, 0.0, i, 0.0),
+                      product_form(vb / R, vb0 / R, vb, vb0), product_form(vb, vb0, idd, idd0)])
+    g = guard_scale
+    modes = {
+        (False,): affine_mode((False,), [[0, 0], emf - (Rm + 2 * R) * i], [0, 0],
+                              [lin_guard(0, g * R * i, -g * Vf, +1, "D on: V_B < -Vf")], off),
+        (True,): affine_mode((True,), [[0, 0], emf - (Rm + R) * i - vb], [0, -vb0],
+                             [lin_guard(0, g * idd, g * idd0, -1, "D off: i_d < 0")], on),
+    }
+    return HybridSystem(n_states=8, n_dynamic=2, controlled=[False], mode=modes,
+                        switch_names=["D"])
+
+
+def with_imposed_state(system, w0=1.1, beta=4.55):
+    """``system`` plus a state ``w`` of rate 0 that every mode change resets to ``w0``
+    (pwm_braking's imposed ``p_Jeq``) and the integral ``beta w^2`` of a constant
+    power: any drift of ``w`` would show as a recorded reset.
+
+    ``w`` is appended to the dynamic states, ``beta w^2`` to the integrals.
+    """
+    n, N = system.n_dynamic, system.n_states
+    m = N - n
+
+    def mode(key):
+        md = system.mode(key)
+        A, b = (np.asarray(v, dtype=float) for v in md.affine)
+        Q, L, c = (np.asarray(v, dtype=float) for v in md.quadratic)
+        A1, b1 = np.zeros((n + 1, n + 1)), np.append(b, 0.0)
+        A1[:n, :n] = A
+        Q1, L1 = np.zeros((m + 1, n + 1, n + 1)), np.zeros((m + 1, n + 1))
+        Q1[:m, :n, :n], L1[:m, :n] = Q, L
+        Q1[m, n, n] = beta
+        guards = [lin_guard(g.switch, np.append(g.c, 0.0), g.d, g.direction, g.name)
+                  for g in md.guards]
+        return affine_mode(key, A1, b1, guards, (Q1, L1, np.append(c, 0.0)))
+
+    def reset_affine(old, new):
+        res = system.reset_affine(old, new) if system.reset_affine else None
+        R, r = (np.eye(N), np.zeros(N)) if res is None else res
+        R1, r1 = np.eye(N + 2), np.zeros(N + 2)
+        idx = list(range(n)) + list(range(n + 1, N + 1))      # old states in the new order
+        R1[np.ix_(idx, idx)] = R
+        r1[idx] = r
+        R1[n, n], r1[n] = 0.0, w0                             # w <- w0
+        return R1, r1
+
+    return HybridSystem(n_states=N + 2, n_dynamic=n + 1, controlled=list(system.controlled),
+                        mode=mode, schedule=system.schedule, reset_affine=reset_affine,
+                        switch_names=system.switch_names)

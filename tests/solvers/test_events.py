@@ -4,7 +4,8 @@ import pytest
 
 from solvers import simulate_hybrid
 
-from .circuits import bouncing_ball, edge_guard, parabola, push_back, series_pair
+from .circuits import (bouncing_ball, edge_guard, parabola, push_back, rl_freewheel, series_pair,
+                       with_imposed_state)
 
 ENGINES = ["exact", "stiff"]
 TIGHT = dict(rtol=1e-11, atol=1e-13)
@@ -84,3 +85,33 @@ def test_inconsistent_mode_is_reported(eng):
     assert "no consistent mode" in res.message and "'relay'" in res.message
     assert "t=1" in res.message
     assert res.x[1, -1] == pytest.approx(0.5 * 0.0 - 0.5 * 1.0, abs=1e-9)   # int x x' dt
+
+
+@pytest.mark.parametrize("eng", ENGINES)
+def test_t_eval_records_the_same_resets(eng):
+    """Dense sampling must not change the trajectory: the same resets (times, keys,
+    states before and after) with and without ``t_eval``. The imposed state ``w`` is
+    reset to its own value at every mode change: a jump there would be spurious."""
+    base, p = rl_freewheel(E=4.0)
+    system = with_imposed_state(base)
+    x0 = np.array([0.0, 1.1, 0.0, 0.0, 0.0, 0.0])
+    span = (0.0, 6 * p["T"])
+    kw = dict(engine=eng, rtol=1e-11, atol=1e-13)
+    plain = simulate_hybrid(system, span, x0, **kw)
+    dense = simulate_hybrid(system, span, x0, t_eval=np.linspace(*span, 997), **kw)
+    assert plain.success and dense.success
+    for res in (plain, dense):
+        assert np.all(res.x[1] == 1.1)                     # w never drifts
+        assert np.all(res.resets.x_before[:, 1] == 1.1)
+        assert len(res.resets) == 6                        # the diode turn-offs (i -> 0)
+    assert np.array_equal(plain.resets.t, dense.resets.t)
+    assert np.array_equal(plain.resets.x_before, dense.resets.x_before)
+    assert np.array_equal(plain.resets.x_after, dense.resets.x_after)
+    assert [r.new_key for r in plain.resets] == [r.new_key for r in dense.resets]
+    # energy: supplied - Joule - EMF - stored - reset losses, and w's constant power
+    L, (i0, i1) = p["L"], (plain.x[0, 0], plain.x[0, -1])
+    EV, ER, EE, Ew = plain.x[2:, -1]
+    jumps = 0.5 * L * np.sum(plain.resets.x_before[:, 0] ** 2 - plain.resets.x_after[:, 0] ** 2)
+    assert abs(EV - ER - EE - 0.5 * L * (i1 ** 2 - i0 ** 2) - jumps) < 1e-9 * EV
+    assert Ew == pytest.approx(4.55 * 1.1 ** 2 * span[1], rel=1e-13)
+    assert np.allclose(dense.x[:, -1], plain.x[:, -1], rtol=1e-13, atol=0)

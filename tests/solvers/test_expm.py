@@ -60,3 +60,62 @@ def test_expmv_vs_scipy(t):
     expmv(F, 0, 4, np.abs(A).sum(axis=0).max(), t, 16, 20, 24, 28)
     ref = sl.expm(A * t) @ v
     assert np.allclose(F[20:24], ref, rtol=1e-12, atol=1e-13 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("lam_h", [1e2, 1e6, 1e10, 1e13])
+def test_fast_mode_driving_a_slow_one_closed_form(lam_h):
+    """[[lf, 0], [c, mu]]: exp = [[e^lf, 0], [c (e^lf - e^mu)/(lf - mu), e^mu]] (times t).
+
+    Plain squaring turns the rounding of the slow factor 1 + mu t/2^s into an
+    error 2^s eps ~ |lf| t eps (1e-6 at |lf| t = 1e10); the deviation-form
+    squarings keep it at a few eps.
+    """
+    t, mu, c = 1e-2, -1e-8, 3.0e3
+    lf = -lam_h / t
+    A = np.array([[lf, 0.0], [c, mu]])
+    e_f, e_s = np.exp(lf * t), np.exp(mu * t)
+    closed = np.array([[e_f, 0.0], [c * (e_f - e_s) / (lf - mu), e_s]])
+    E = expm(A * t)
+    assert E[1, 1] == pytest.approx(e_s, rel=4e-16)
+    assert np.expm1(mu * t) == pytest.approx(E[1, 1] - 1.0, rel=1e-5)   # 1 - 1e-10 resolved
+    assert E[1, 0] == pytest.approx(closed[1, 0], rel=1e-14)
+    assert abs(E[0, 0] - e_f) <= 1e-14 * e_f + 1e-30    # decayed: absolutely negligible
+
+
+def test_zero_rows_and_columns_are_exact():
+    """A zero row of A: an exact identity row of exp(A) (a state with zero rate);
+    a zero column: an exact identity column (a state nothing depends on)."""
+    rng = np.random.default_rng(3)
+    B = rng.standard_normal((5, 5))
+    A = -(B @ B.T + np.eye(5)) * 1e6 + 3e5 * (B - B.T)     # stable, non-normal
+    A[1, :] = 0.0                    # zero rate
+    A[:, 3] = 0.0                    # an output
+    A[4, :] = 0.0
+    A[:, 4] = 0.0                    # decoupled constant
+    E = expm(A * 1e-2)               # norm 1e4: many squarings
+    I5 = np.eye(5)
+    assert np.array_equal(E[1], I5[1]) and np.array_equal(E[4], I5[4])
+    assert np.array_equal(E[:, 3], I5[:, 3]) and np.array_equal(E[:, 4], I5[:, 4])
+
+
+@pytest.mark.parametrize("k", [1.0, 1e4, 1e9])
+def test_integrand_rows_do_not_set_the_scaling(k):
+    """G = [[-k, 0], [H, 0]] with H = 1e12: exp(G t) = [[e^-kt, 0], [H (1 - e^-kt)/k, 1]].
+    The huge integrand row is scaled out (exactly, by a power of two)."""
+    H, t = 1e12, 1e-3
+    G = np.array([[-k, 0.0], [H, 0.0]])
+    E = expm(G * t)
+    assert E[0, 0] == pytest.approx(np.exp(-k * t), rel=1e-15)
+    assert E[1, 0] == pytest.approx(-H * np.expm1(-k * t) / k, rel=2e-15)
+    assert E[1, 1] == 1.0 and E[0, 1] == 0.0
+
+
+@pytest.mark.parametrize("q", [0, 1, 3, 10])
+def test_expm2_both_results(q):
+    from solvers._linalg import expm2_nb
+    rng = np.random.default_rng(11)
+    A = rng.standard_normal((4, 4))
+    P, Q = expm2_nb(np.ascontiguousarray(A), 0.01, q)
+    assert np.allclose(P, sl.expm(0.01 * A), rtol=1e-14, atol=1e-15)
+    ref = sl.expm(0.01 * 2 ** q * A)
+    assert np.allclose(Q, ref, rtol=1e-13, atol=1e-14 * np.abs(ref).max())

@@ -1,0 +1,147 @@
+"""Leaf steps of the exact engine's hot loop (numba, packed ``F``/``I``): the
+exact state and energy integrals over a stretch of one mode, compensated state
+sums, state noise for the guards, samples.
+
+A step adds increments to the state and to the integrals, as Kahan-compensated
+sums (``F[I_FCMP:]`` keeps the low-order parts from one step to the next;
+rows that decay strongly take the propagated value itself). Rounding each
+``x + dx`` instead drifted a large state (a capacitor at 30 V) by up to half
+an ulp per step, the same way at every period of a steady PWM, while its
+energy integrals did not: the balance opened by 2e-10 in 25,600 periods.
+"""
+from __future__ import annotations
+
+from numba import njit
+
+from ._kern_layout import (F_DT, F_RELX, I_CPE, I_CPH, I_FCMP, I_FMF, I_FS0, I_FS1, I_FS2,
+                           I_FS3, I_FSG, I_FW1, I_FW2, I_FWV, I_FWV2, I_FXS, I_FY0, I_LF, I_M,
+                           I_N, I_N1, I_NB, I_NS, I_NW, I_OAL, I_OG, I_OM, I_ONG, I_ONM)
+from ._kern_math import copyv, expmv, expmv_mixed
+
+
+@njit(cache=True)
+def products(F, y, n1, w):
+    """``F[w:] = vech(y y^T)`` (upper triangle, row by row) of ``y = F[y:y+n1]``."""
+    p = 0
+    for i in range(n1):
+        for j in range(i, n1):
+            F[w + p] = F[y + i] * F[y + j]
+            p += 1
+
+
+@njit(cache=True)
+def push_sample(SF, SI, I, t, F, z, N, mi):
+    k = I[I_NS]
+    SF[0, k] = t
+    for i in range(N):
+        SF[1 + i, k] = F[z + i]
+    SI[k] = mi
+    I[I_NS] = k + 1
+
+
+@njit(cache=True, inline="always")
+def acc(F, cm, i, base, inc, dst):
+    """``F[dst] = base + inc``, compensated (Kahan): ``F[cm + i]`` carries the rounding
+    from one step to the next, so equal increments do not drift a large state."""
+    y = inc + F[cm + i]
+    t = base + y
+    F[cm + i] = y - (t - base)
+    F[dst] = t
+
+
+@njit(cache=True)
+def energy(F, I, mi, z0, tau, out, comp):
+    """``F[out+n:]`` = exact energies at ``tau`` into mode ``mi`` from state ``F[z0:]``
+    (``y0`` must already hold ``[x0, 1]``); ``comp``: a step (compensated sums)."""
+    n, m, n1, nw, nb = I[I_N], I[I_M], I[I_N1], I[I_NW], I[I_NB]
+    mb = I[I_FMF] + mi * I[I_LF]
+    wv, wv2 = I[I_FWV], I[I_FWV2]
+    products(F, I[I_FY0], n1, wv)
+    for r in range(m):
+        F[wv + nw + r] = 0.0
+    expmv(F, mb + I[I_OG], nb, F[mb + I[I_ONG]], tau, wv, wv2, I[I_FW1], I[I_FW2])
+    alpha = F[mb + I[I_OAL]]
+    for r in range(m):
+        if comp:
+            acc(F, I[I_FCMP], n + r, F[z0 + n + r], F[wv2 + nw + r] / alpha, out + n + r)
+        else:
+            F[out + n + r] = F[z0 + n + r] + F[wv2 + nw + r] / alpha
+
+
+@njit(cache=True)
+def advance(F, I, mi, tau, x, z):
+    """``F[z:z+n]`` = state ``tau`` into mode ``mi`` from ``F[x:]`` (``y0`` holds
+    ``[x, 1]``), as a compensated increment (decaying rows: the value itself)."""
+    n, n1, cm = I[I_N], I[I_N1], I[I_FCMP]
+    s0, s1 = I[I_FS0], I[I_FS1]
+    mb = I[I_FMF] + mi * I[I_LF]
+    expmv_mixed(F, mb + I[I_OM], n1, F[mb + I[I_ONM]], tau, I[I_FY0], s1, I[I_FW1], I[I_FW2],
+                s0)
+    for i in range(n):
+        if F[s0 + i] != 0.0:
+            acc(F, cm, i, F[x + i], F[s1 + i], z + i)
+        else:
+            F[z + i] = F[s1 + i]
+            F[cm + i] = 0.0
+
+
+@njit(cache=True)
+def step_cached(F, I, crow, x, z):
+    """``F[z:]`` = ``[x, E]`` after the cached interval ``crow`` from ``F[x:]``
+    (``y0`` holds ``[x, 1]``): slow rows and energies as compensated increments."""
+    n, m, n1, nw = I[I_N], I[I_M], I[I_N1], I[I_NW]
+    y0, wv, cm = I[I_FY0], I[I_FWV], I[I_FCMP]
+    a = crow + I[I_CPH]
+    fl = a + n1 * n1
+    if m > 0:
+        products(F, y0, n1, wv)
+    for i in range(n):
+        s = 0.0
+        for k in range(n1):
+            s += F[a + i * n1 + k] * F[y0 + k]
+        if F[fl + i] != 0.0:
+            acc(F, cm, i, F[x + i], s, z + i)
+        else:
+            F[z + i] = s
+            F[cm + i] = 0.0
+    for r in range(m):
+        base = crow + I[I_CPE] + r * nw
+        s = 0.0
+        for p in range(nw):
+            s += F[base + p] * F[wv + p]
+        acc(F, cm, n + r, F[x + n + r], s, z + n + r)
+
+
+@njit(cache=True)
+def noise(F, I, mi, x):
+    """State noise at ``F[x:]``, reached in mode ``mi`` (-1: none): round-off near 0
+    relative to the running max ``|x_i|`` (updated), plus the motion within the
+    time resolution, ``dt |dx_i/dt|`` (a located crossing's residual)."""
+    n, n1 = I[I_N], I[I_N1]
+    xs, sg = I[I_FXS], I[I_FSG]
+    relx, dt = F[F_RELX], F[F_DT]
+    ma = I[I_FMF] + mi * I[I_LF] + I[I_OM]
+    for i in range(n):
+        v = abs(F[x + i])
+        if v > F[xs + i]:
+            F[xs + i] = v
+        r = 0.0
+        if mi >= 0:
+            r = F[ma + i * n1 + n]
+            for k in range(n):
+                r += F[ma + i * n1 + k] * F[x + k]
+        F[sg + i] = relx * F[xs + i] + dt * abs(r)
+
+
+@njit(cache=True)
+def state_at(F, I, mi, z0, tau, out):
+    """``F[out:]`` = exact ``[x, E]`` at ``tau`` into mode ``mi`` from ``F[z0:]`` (dense output)."""
+    n, n1 = I[I_N], I[I_N1]
+    mb = I[I_FMF] + mi * I[I_LF]
+    y0, s1 = I[I_FY0], I[I_FS1]
+    copyv(F, z0, y0, n)
+    F[y0 + n] = 1.0
+    expmv(F, mb + I[I_OM], n1, F[mb + I[I_ONM]], tau, y0, s1, I[I_FS2], I[I_FS3])
+    copyv(F, s1, out, n)
+    if I[I_M] > 0:
+        energy(F, I, mi, z0, tau, out, False)

@@ -1,0 +1,93 @@
+"""Energy integrals of stiff modes: a fast leak current (eigenvalue ~ -2 R_leak / L,
+-6e12 1/s at 1 Gohm) beside a slow capacitor it charges (pwm_braking.yaml with
+D3 on), against the stable closed form of :mod:`.closed_forms`.
+
+Before the deviation-form squarings, a 10 ms step lost ~1e-3 relative in the
+slow charge and in every energy at R = 1 Gohm (the rounding of the slow
+factor multiplied by 2^s ~ |lambda| h); a state with exactly zero rate only
+stayed constant because zero rows were special-cased.
+"""
+import numpy as np
+import pytest
+
+from solvers import HybridSystem, propagate, simulate_hybrid
+
+from .circuits import COIL, affine_mode, leak_charge_mode
+from .closed_forms import affine_integrals, energies, with_constant_first
+
+W0 = 1.1                                  # imposed momentum (its rate is exactly 0)
+
+
+def closed_form(R, x0, t):
+    """``[x, E]`` at ``t`` from ``x0`` (all integrals from 0) in the leak-charge mode."""
+    A, b, quad, _ = leak_charge_mode(R)
+    w = x0[0]
+    z, iz, izz = affine_integrals(A[1:, 1:], b[1:] + A[1:, 0] * w, x0[1:], t)
+    x, ix, ixx = with_constant_first(w, z, iz, izz, t)
+    return x, energies(quad, ix, ixx, t)
+
+
+def balance(E, stored, x0, x1):
+    """supplied - dissipated - stored change, relative to supplied."""
+    return (E[0] - E[1:].sum() - (stored(x1) - stored(x0))) / E[0]
+
+
+@pytest.mark.parametrize("R", [1e4, 1e7, 1e9])
+@pytest.mark.parametrize("h", [1e-6, 1e-4, 1e-2])
+def test_propagate_fast_leak_beside_slow_charge(R, h):
+    A, b, quad, stored = leak_charge_mode(R)
+    x0 = np.array([W0, 2e-3, 0.0])         # 6 A in the coil, capacitor empty
+    m = quad[0].shape[0]
+    z = propagate(A, b, np.concatenate([x0, np.zeros(m)]), h, quad)
+    x_cf, E_cf = closed_form(R, x0, h)
+    assert z[0] == W0                                          # zero rate: exact
+    assert z[2] == pytest.approx(x_cf[2], rel=1e-14)           # slow charge
+    # the coil flux has decayed from 2e-3 to ~1e-12: judge it on its input scale
+    assert abs(z[1] - x_cf[1]) <= 4e-16 * x0[1] + 1e-13 * abs(x_cf[1])
+    assert np.allclose(z[3:], E_cf, rtol=1e-13, atol=0)
+    assert z[4] == pytest.approx(COIL["beta"] * W0 ** 2 * h, rel=2e-16)   # constant power
+    assert abs(balance(z[3:], stored, x0, z[:3])) < 1e-12
+
+
+def _one_mode_system(R):
+    A, b, quad, _ = leak_charge_mode(R)
+    mode = affine_mode((False,), A, b, [], quad)
+    return HybridSystem(n_states=3 + quad[0].shape[0], n_dynamic=3, controlled=[False],
+                        mode={(False,): mode})
+
+
+@pytest.mark.parametrize("R", [1e5, 1e9])
+@pytest.mark.parametrize("q0", [0.0, 200.0])
+def test_exact_engine_2000_stiff_intervals(R, q0):
+    """2000 intervals of 10 us (|lambda| h = 6e7 at 1 Gohm) plus a truncated last one:
+    the state and every energy integral match one closed-form step over the span."""
+    _, _, quad, stored = leak_charge_mode(R)
+    m = quad[0].shape[0]
+    x0 = np.array([W0, 2e-3, q0])
+    t_end = 2000e-5 + 3.7e-6
+    res = simulate_hybrid(_one_mode_system(R), (0.0, t_end), np.concatenate([x0, np.zeros(m)]),
+                          engine="exact", max_step=1e-5)
+    assert res.success, res.message
+    assert res.nsteps == 2001
+    x_cf, E_cf = closed_form(R, x0, t_end)
+    x1, E1 = res.x[:3, -1], res.x[3:, -1]
+    assert np.all(res.x[0] == W0)                              # never drifts
+    assert E1[1] == pytest.approx(COIL["beta"] * W0 ** 2 * t_end, rel=1e-13)
+    assert x1[2] == pytest.approx(x_cf[2], rel=1e-12)
+    assert np.allclose(E1, E_cf, rtol=1e-12, atol=0)
+    assert abs(balance(E1, stored, x0, x1)) < 1e-11
+
+
+def test_stiff_engine_agrees_on_the_stiff_mode():
+    """The scipy engine on the same mode (R = 10 Mohm): its own accuracy, and the balance."""
+    _, _, quad, stored = leak_charge_mode(1e7)
+    m = quad[0].shape[0]
+    x0 = np.array([W0, 2e-3, 0.0])
+    res = simulate_hybrid(_one_mode_system(1e7), (0.0, 2e-3), np.concatenate([x0, np.zeros(m)]),
+                          engine="stiff", rtol=1e-10, atol=1e-14)
+    assert res.success, res.message
+    x_cf, E_cf = closed_form(1e7, x0, 2e-3)
+    assert np.all(res.x[0] == W0)
+    assert res.x[2, -1] == pytest.approx(x_cf[2], rel=1e-8)
+    assert np.allclose(res.x[3:, -1], E_cf, rtol=1e-7)
+    assert abs(balance(res.x[3:, -1], stored, x0, res.x[:3, -1])) < 1e-7
