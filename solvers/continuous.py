@@ -16,7 +16,6 @@ import time
 import numpy as np
 
 from .results import ContinuousResult
-from .stiff import METHODS
 
 __all__ = ["integrate"]
 
@@ -46,6 +45,8 @@ def integrate(fun, jac, t_span, y0, *, method="Radau", rtol=1e-8, atol=1e-10, t_
         ``nsteps``, ``status`` (0 ok, -1 failed), ``message``, ``success``,
         ``solve_seconds``.
     """
+    from .stiff import METHODS   # scipy.integrate loads only when a stiff solve is needed
+
     if method not in METHODS:
         raise ValueError(f"method must be one of {sorted(METHODS)}")
     t_wall = time.perf_counter()
