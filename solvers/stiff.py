@@ -118,7 +118,7 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
         xs.append(np.array(x, dtype=float))
         ms.append(idx(mask))
 
-    def sample_eval(t_lo, t_hi, include_hi, sol, mask):
+    def emit_requested_samples(t_lo, t_hi, include_hi, sol, mask):
         nonlocal te_pos
         while te_pos < te.size and (te[te_pos] < t_hi or (include_hi and te[te_pos] == t_hi)):
             if te[te_pos] >= t_lo:
@@ -153,11 +153,11 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
             t_fire, j = _first_crossing(G, theta, solver.t_old, solver.t, sol)
             if j >= 0:
                 if te is not None:
-                    sample_eval(solver.t_old, t_fire, False, sol, key)
+                    emit_requested_samples(solver.t_old, t_fire, False, sol, key)
                 out = (float(t_fire), sol(t_fire), mode.guards[j].switch, None)
                 break
             if te is not None:
-                sample_eval(solver.t_old, solver.t, solver.t >= t1, sol, key)
+                emit_requested_samples(solver.t_old, solver.t, solver.t >= t1, sol, key)
             else:
                 sample(solver.t, solver.y, key)
         for name in ("nfev", "njev", "nlu"):
