@@ -150,7 +150,8 @@ def simulate_switched(spec, t_end: float, *, overrides: Mapping[str, float] | No
                       f"{total:.6g} J of stored energy (booked under ledger 'jumps')",
                       JumpWarning, stacklevel=2)
     integrals = {el: (kind, signals[f"E[{el}]"]) for el, kind in sm.ledger}
-    stored = {name: signals[f"{name}.E"] for name in sm.storage_names}
+    nan = np.full(t.shape, np.nan)     # a failed run may stop before any sample is observed
+    stored = {name: signals.get(f"{name}.E", nan) for name in sm.storage_names}
 
     def ledger_fn(w=None):
         return ledger_from_samples(t, integrals, stored, w, jumps)

@@ -201,22 +201,25 @@ def prepare_schedule(system, cache, t0, t1, key0_mask):
     times, states = sched(t0, t1)
     times = np.asarray(times, dtype=float).reshape(-1)
     states = np.asarray(states, dtype=bool).reshape(times.size, ctrl_bits.size)
-    if times.size and np.any(np.diff(times) < 0):
+    if times.size > 1 and not (times[1:] >= times[:-1]).all():
         raise ValueError("schedule times must be non-decreasing")
-    bits = (states.astype(np.int64) * ctrl_bits).sum(axis=1) if times.size else \
-        np.zeros(0, dtype=np.int64)
+    bits = np.zeros(times.size, dtype=np.int64)
+    for j, bit in enumerate(ctrl_bits):
+        bits |= states[:, j].astype(np.int64) * bit
     ctrl_total = int(ctrl_bits.sum())
-    before = np.flatnonzero(times <= t0)
-    cur = (key0_mask & ctrl_total) if before.size == 0 else int(bits[before[-1]])
+    # sorted: the entries at or before t0, and those strictly inside (t0, t1)
+    i0, i1 = np.searchsorted(times, t0, side="right"), np.searchsorted(times, t1, side="left")
+    cur = (key0_mask & ctrl_total) if i0 == 0 else int(bits[i0 - 1])
     key0 = (key0_mask & ~ctrl_total) | cur
-    inside = (times > t0) & (times < t1)
-    times, bits = times[inside], bits[inside]
+    times, bits = times[i0:i1], bits[i0:i1]
     if times.size:
-        last = np.append(times[1:] != times[:-1], True)       # last of equal times
-        times, bits = times[last], bits[last]
-        prev = np.concatenate(([cur], bits[:-1]))
-        keep = bits != prev
-        times, bits = times[keep], bits[keep]
+        same = times[1:] == times[:-1]
+        if same.any():                                         # last of equal times
+            last = np.append(~same, True)
+            times, bits = times[last], bits[last]
+        keep = bits != np.concatenate(([cur], bits[:-1]))
+        if not keep.all():
+            times, bits = times[keep], bits[keep]
     return np.ascontiguousarray(times), np.ascontiguousarray(bits, dtype=np.int64), key0
 
 

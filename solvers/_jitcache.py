@@ -21,7 +21,8 @@ from pathlib import Path
 
 _HERE = Path(__file__).resolve().parent
 _SOURCES = ("_linalg.py", "affine.py", "_kern_layout.py", "_kern_math.py",
-            "_kernel_select.py", "_kernel_scan.py", "_kern_step.py", "_kernel.py")
+            "_kernel_select.py", "_kern_roots.py", "_kernel_scan.py", "_kern_step.py",
+            "_kernel.py")
 
 
 def sources_digest():

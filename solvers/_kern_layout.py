@@ -4,7 +4,8 @@ one float64 array ``F`` and one int64 array ``I``.
 Why: numba reference-counts every array handed to a function (atomically),
 and the per-interval work is only a few hundred flops, so passing a dozen
 arrays through a few calls per interval would cost more than the physics.
-With two arrays the bookkeeping stays negligible.
+With two arrays, viewed without an owner inside the kernel
+(:func:`solvers._kern_math.unmanaged`), the bookkeeping is gone.
 
 ``I`` starts with fixed slots (state, parameters, dimensions, offsets);
 ``F`` with the float state. Then come work vectors and the tables:
@@ -13,8 +14,11 @@ With two arrays the bookkeeping stays negligible.
   major, at +OM), the generator ``G`` of ``[vech(y y^T), E]`` (nb x nb, +OG),
   the fastest oscillation (+OOM), ``||M||_1`` (+ONM), ``||G||_1`` (+ONG), the
   power of two ``alpha`` the integrand rows of ``G`` are scaled by (+OAL: the
-  ``E`` part of ``[w, E]`` propagated with this ``G`` is ``alpha E``), then per guard ``j`` at ``+OGD + j*GS``: ``G0 = [c, d]``, ``G1 = G0 M``,
-  ``G2 = G1 M``, ``|G0|``, ``|G0||M|`` (n1 each) and ``sum|c|``; ints at
+  ``E`` part of ``[w, E]`` propagated with this ``G`` is ``alpha E``),
+  ``||K||_1`` of its products' block (+ONK), then per guard ``j`` at
+  ``+OGD + j*GS``: ``G0 = [c, d]``, ``G1 = G0 M``, ``G2 = G1 M``, ``|G0|``,
+  ``|G0||M|`` (n1 each) and a flag, 1 if the guard moves in the mode
+  (``G1 != 0``); ints at
   ``I[I_IMI] + mi * I[I_LI]``: ``[key, n_guards, dir_0, switch_0, ...]``.
 * cache slot ``(mi, s)``: floats at ``I[I_FCF] + (mi*S + s) * I[I_LC]`` --
   ``h``, ``expm(M h/nsub)`` (+CPS) and ``expm(M h)`` (+CPH) in increment form
@@ -52,13 +56,20 @@ I_CPS, I_CPH, I_CPG, I_CPE, I_LC, I_LI, I_LCI = range(46, 53)
  I_FW2, I_FS0, I_FS1, I_FS2, I_FS3, I_FTH, I_FSA, I_FDA, I_FMF, I_FCF, I_FRF) = range(53, 77)
 # section bases in I
 I_IINFO, I_ICNT, I_IVIS, I_IBITS, I_IMI, I_ICI, I_IRI = range(77, 84)
-# added later: mode-row offset of alpha; running max |x| (n), per-guard noise floors (gmax),
-# noise of each state at the last commit/event (n), compensation of the state sums (N)
-I_OAL, I_FXS, I_FFL, I_FSG, I_FCMP = range(84, 89)
-N_IHEAD = 89
+# more: mode-row offsets of alpha (OAL) and ||K||_1 (ONK); F sections: running max |x|
+# (FXS, n), per-guard noise floors (FFL, gmax), state noise at the last event (FSG, n),
+# compensation of the state sums (FCMP, N), a guard's Taylor coefficients (FPC), the
+# Taylor vectors of y on a crossing's sub-step (FPV); state: FRESH = 1 when F[I_FSA:]
+# holds the guard values of the mode's selection at the current state, PVK = number of
+# Taylor vectors at FPV (0: none; F_PVA is their sub-step start)
+I_OAL, I_FXS, I_FFL, I_FSG, I_FCMP, I_ONK, I_FPC, I_FRESH, I_FPV, I_PVK = range(84, 94)
+N_IHEAD = 94
+N_POLY = 3 * 33         # 3 derivative orders x (KP + 1) terms, see solvers._kern_roots
+N_PVEC = 35             # Taylor vectors kept (KP + 3)
 # ---- fixed float slots ----
-# F_RELX: guard noise per unit of a state's running max |x|; F_DT: time resolution
-F_T, F_TPEND, F_TEND, F_MAXSTEP, F_REL, F_ATOL, F_ZWIN, F_RELX, F_DT = range(9)
+# F_RELX: state noise per unit of its running max |x|; F_DT: time resolution
+# (F_ATOL is kept for the record: no kernel reads it since guards are scale-aware)
+F_T, F_TPEND, F_TEND, F_MAXSTEP, F_REL, F_ATOL, F_ZWIN, F_RELX, F_DT, F_PVA = range(10)
 N_FHEAD = 10
 
 CACHE_SLOTS = 4
@@ -81,7 +92,8 @@ class Layout:
         self.om, self.og = 0, n1 * n1
         self.oom = self.og + nb * nb
         self.onm, self.ong, self.oal = self.oom + 1, self.oom + 2, self.oom + 3
-        self.ogd = self.oom + 4
+        self.onk = self.oom + 4
+        self.ogd = self.oom + 5
         self.gs = 5 * n1 + 1
         self.lf = self.ogd + g * self.gs
         self.li = 2 + 2 * g
@@ -92,13 +104,14 @@ class Layout:
         self.lc = self.cpe + m * nw
         self.lci = 2 + S
         # float sections
-        sizes = [N] * 5 + [n1] * 5 + [W] * 8 + [g] * 3 + [max(n, 1), g, max(n, 1), N]
+        sizes = ([N] * 5 + [n1] * 5 + [W] * 8 + [g] * 3
+                 + [max(n, 1), g, max(n, 1), N, N_POLY, N_PVEC * n1])
         off = N_FHEAD
         self.fvec = []
         for sz in sizes:
             self.fvec.append(off)
             off += sz
-        self.fxs, self.ffl, self.fsg, self.fcmp = self.fvec[-4:]
+        self.fxs, self.ffl, self.fsg, self.fcmp, self.fpc, self.fpv = self.fvec[-6:]
         self.fmf = off
         self.fcf = self.fmf + cap * self.lf
         self.frf = self.fcf + cap * S * self.lc
@@ -121,9 +134,9 @@ class Layout:
         I[I_OM:I_LF + 1] = (self.om, self.og, self.oom, self.onm, self.ong, self.ogd, self.gs,
                             self.lf)
         I[I_CPS:I_LCI + 1] = (self.cps, self.cph, self.cpg, self.cpe, self.lc, self.li, self.lci)
-        I[I_FX:I_FDA + 1] = self.fvec[:-4]
-        I[I_OAL], I[I_FXS], I[I_FFL], I[I_FSG], I[I_FCMP] = (self.oal, self.fxs, self.ffl,
-                                                             self.fsg, self.fcmp)
+        I[I_FX:I_FDA + 1] = self.fvec[:-6]
+        I[I_OAL], I[I_FXS], I[I_FFL], I[I_FSG], I[I_FCMP], I[I_ONK], I[I_FPC], I[I_FPV] = (
+            self.oal, self.fxs, self.ffl, self.fsg, self.fcmp, self.onk, self.fpc, self.fpv)
         I[I_FMF], I[I_FCF], I[I_FRF] = self.fmf, self.fcf, self.frf
         I[I_IINFO:I_IRI + 1] = (self.iinfo, self.icnt, self.ivis, self.ibits, self.imi,
                                 self.ici, self.iri)

@@ -6,7 +6,8 @@ create array views: numba then needs no reference counting inside the loop.
 
 ``expmv`` computes ``exp(t A) v`` by a truncated Taylor series with
 scaling (``s`` steps of 1-norm <= 2; terms until the remainder bound
-``|tA/s|^(k+1)/(k+1)! < 2^-53`` or two consecutive terms are negligible),
+``|tA/s|^(k+1)/(k+1)! < 2^-53`` or two consecutive terms are negligible in
+every component),
 in the spirit of Al-Mohy & Higham (2011); beyond a norm of ``EXPMV_FALLBACK`` it switches
 to the Pade exponential (``expm2_inc_nb``, increment form).
 
@@ -26,17 +27,18 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import carray, njit, types
+from numba.extending import intrinsic
 
 from ._linalg import expm2_inc_nb
 
-EXPMV_FALLBACK = 16.0
+EXPMV_FALLBACK = 8.0      # beyond: Pade (many Taylor steps add up rounding)
 TAYLOR_TOL = 1.1e-16
 THETA_STEP = 2.0
 _INV = tuple(1.0 / k if k else 0.0 for k in range(64))   # 1/k without divisions
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mv(F, a, d, x, y):
     """``F[y:y+d] = A @ F[x:x+d]`` with ``A`` (d x d) at ``F[a:]``."""
     for i in range(d):
@@ -47,7 +49,7 @@ def mv(F, a, d, x, y):
         F[y + i] = s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mvinc(F, a, d, x, y):
     """``F[y:y+d] = f * x + S @ x`` (``x = F[x:]``): a propagator in increment form,
     ``S`` (d x d) at ``F[a:]`` followed by the row flags ``f`` (0 or 1)."""
@@ -62,7 +64,7 @@ def mvinc(F, a, d, x, y):
         F[y + i] = s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rdot(F, r, y, d):
     """``F[r:r+d] @ F[y:y+d]``."""
     s = 0.0
@@ -71,7 +73,7 @@ def rdot(F, r, y, d):
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def copyv(F, src, dst, d):
     """``F[dst:dst+d] = F[src:src+d]``."""
     for i in range(d):
@@ -100,7 +102,10 @@ def _expmv_taylor(F, a, d, an_total, t, v, out, w1, w2):
 
     ``s`` steps of 1-norm <= ``THETA_STEP``; each sums terms until the
     a-priori remainder bound is below ``TAYLOR_TOL`` or two consecutive terms
-    are below ``TAYLOR_TOL * |out|_inf`` (early termination).
+    are below ``TAYLOR_TOL`` times the sum, component by component (early
+    termination). A normwise test (against ``|out|_inf``) truncated the small
+    components of badly scaled states (a coil flux of 3e-3 beside a charge of
+    200): energy integrals came out 1e-10 off.
     """
     for i in range(d):
         F[out + i] = F[v + i]
@@ -118,20 +123,19 @@ def _expmv_taylor(F, a, d, an_total, t, v, out, w1, w2):
         small = 0
         for k in range(1, kmax + 1):
             f = h * _INV[k]
-            tn = 0.0
-            on = 0.0
             for i in range(d):
                 acc = 0.0
                 base = a + i * d
                 for q in range(d):
                     acc += F[base + q] * F[w1 + q]
                 F[w2 + i] = f * acc
+            done = True
             for i in range(d):
-                F[w1 + i] = F[w2 + i]
-                F[out + i] += F[w2 + i]
-                tn = max(tn, abs(F[w2 + i]))
-                on = max(on, abs(F[out + i]))
-            if tn <= TAYLOR_TOL * on:
+                u = F[w2 + i]
+                F[w1 + i] = u
+                F[out + i] += u
+                done = done and abs(u) <= TAYLOR_TOL * abs(F[out + i])
+            if done:
                 small += 1
                 if small == 2:
                     break
@@ -170,25 +174,24 @@ def _expmv_taylor_inc(F, a, d, an_total, t, v, out, w1, w2):
         kmax += 1
         c *= an * _INV[kmax]
     for _ in range(s):
-        on = 0.0
         for i in range(d):
             F[w1 + i] = F[v + i] + F[out + i]
-            on = max(on, abs(F[w1 + i]))
         small = 0
         for k in range(1, kmax + 1):
             f = h * _INV[k]
-            tn = 0.0
             for i in range(d):
                 acc = 0.0
                 base = a + i * d
                 for q in range(d):
                     acc += F[base + q] * F[w1 + q]
                 F[w2 + i] = f * acc
+            done = True
             for i in range(d):
-                F[w1 + i] = F[w2 + i]
-                F[out + i] += F[w2 + i]
-                tn = max(tn, abs(F[w2 + i]))
-            if tn <= TAYLOR_TOL * on:
+                u = F[w2 + i]
+                F[w1 + i] = u
+                F[out + i] += u
+                done = done and abs(u) <= TAYLOR_TOL * abs(F[out + i])   # vs the increment
+            if done:
                 small += 1
                 if small == 2:
                     break
@@ -223,3 +226,83 @@ def expmv_mixed(F, a, d, nrm, t, v, out, w1, w2, fl):
             F[out + i] = 0.0
     else:
         _expmv_taylor_inc(F, a, d, x, t, v, out, w1, w2)
+
+
+@njit(cache=True)
+def expmv_int(F, a, ld, d, nrm, t, v, out, w1, w2, w3):
+    """``F[out:out+d] = int_0^t exp(s A) v ds`` by Taylor series (a call-free leaf).
+
+    ``A`` (d x d) is a block of a row-major matrix with leading dimension ``ld``
+    at ``F[a:]`` (the products' generator ``K`` inside ``G``), ``nrm = ||A||_1``,
+    ``nrm t <= EXPMV_FALLBACK``. Steps as :func:`_expmv_taylor`; each adds the
+    terms ``u_k t_s / (k+1)`` of the integral of the exponential's terms ``u_k``,
+    so the integrand rows of ``G`` never enter the series (fewer flops, and
+    their norm does not set the step count). ``w3`` carries ``exp(s A) v``.
+    """
+    for i in range(d):
+        F[out + i] = 0.0
+        F[w3 + i] = F[v + i]
+    x = nrm * abs(t)
+    s = max(int(math.ceil(x / THETA_STEP)), 1)
+    h = t / s
+    an = x / s
+    kmax = 0
+    c = 1.0
+    while c * an * _INV[kmax + 1] >= TAYLOR_TOL and kmax < 60:
+        kmax += 1
+        c *= an * _INV[kmax]
+    for _ in range(s):
+        for i in range(d):
+            F[w1 + i] = F[w3 + i]
+            F[out + i] += h * F[w3 + i]
+        small = 0
+        for k in range(1, kmax + 1):
+            f = h * _INV[k]
+            g = h * _INV[k + 1]
+            for i in range(d):
+                acc = 0.0
+                base = a + i * ld
+                for q in range(d):
+                    acc += F[base + q] * F[w1 + q]
+                F[w2 + i] = f * acc
+            done = True
+            for i in range(d):
+                u = F[w2 + i]
+                F[w1 + i] = u
+                F[w3 + i] += u
+                F[out + i] += g * u
+                done = done and abs(u) <= TAYLOR_TOL * abs(F[w3 + i])
+            if done:
+                small += 1
+                if small == 2:
+                    break
+            else:
+                small = 0
+
+
+@intrinsic
+def _voidptr(typingctx, addr):
+    """``void *`` from an integer address."""
+    def codegen(context, builder, sig, args):
+        return builder.inttoptr(args[0], context.get_value_type(types.voidptr))
+    return types.voidptr(addr), codegen
+
+
+@njit(cache=True, inline="always")
+def unmanaged(a):
+    """View of the C-contiguous 1-D array ``a`` without a reference-counted owner.
+
+    numba increments and decrements (atomically) the owner's count of every
+    array each time it is bound inside compiled code, inlined calls included:
+    with the tiny per-interval work that was 40% of the hot loop. A view
+    whose owner is NULL makes those no-ops. The caller must keep ``a`` alive
+    and unmoved while the view is used (the kernel's arguments are, for the
+    duration of one ``run`` call).
+    """
+    return carray(_voidptr(a.ctypes.data), a.shape[0], a.dtype)
+
+
+@njit(cache=True, inline="always")
+def unmanaged2(a):
+    """2-D (C-contiguous) version of :func:`unmanaged`."""
+    return carray(_voidptr(a.ctypes.data), (a.shape[0], a.shape[1]), a.dtype)

@@ -13,13 +13,13 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._kern_layout import (F_DT, F_RELX, I_CPE, I_CPH, I_FCMP, I_FMF, I_FS0, I_FS1, I_FS2,
+from ._kern_layout import (F_DT, F_RELX, I_CPE, I_CPH, I_FCMP, I_FMF, I_FPV, I_FS0, I_FS1, I_FS2,
                            I_FS3, I_FSG, I_FW1, I_FW2, I_FWV, I_FWV2, I_FXS, I_FY0, I_LF, I_M,
-                           I_N, I_N1, I_NB, I_NS, I_NW, I_OAL, I_OG, I_OM, I_ONG, I_ONM)
-from ._kern_math import copyv, expmv, expmv_mixed
+                           I_N, I_N1, I_NB, I_NS, I_NW, I_OAL, I_OG, I_OM, I_ONG, I_ONK, I_ONM)
+from ._kern_math import EXPMV_FALLBACK, copyv, expmv, expmv_int, expmv_mixed
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def products(F, y, n1, w):
     """``F[w:] = vech(y y^T)`` (upper triangle, row by row) of ``y = F[y:y+n1]``."""
     p = 0
@@ -29,7 +29,7 @@ def products(F, y, n1, w):
             p += 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def push_sample(SF, SI, I, t, F, z, N, mi):
     k = I[I_NS]
     SF[0, k] = t
@@ -52,20 +52,37 @@ def acc(F, cm, i, base, inc, dst):
 @njit(cache=True)
 def energy(F, I, mi, z0, tau, out, comp):
     """``F[out+n:]`` = exact energies at ``tau`` into mode ``mi`` from state ``F[z0:]``
-    (``y0`` must already hold ``[x0, 1]``); ``comp``: a step (compensated sums)."""
+    (``y0`` must already hold ``[x0, 1]``); ``comp``: a step (compensated sums).
+
+    ``E(tau) = H int_0^tau w`` with ``w = vech(y y^T)``, ``dw/dt = K w``: a Taylor
+    series on ``K`` alone; beyond the Taylor range the exponential of all of ``G``.
+    Uses the scratch ``wv``, ``wv2``, ``w1``, ``w2`` and ``s3``.
+    """
     n, m, n1, nw, nb = I[I_N], I[I_M], I[I_N1], I[I_NW], I[I_NB]
     mb = I[I_FMF] + mi * I[I_LF]
     wv, wv2 = I[I_FWV], I[I_FWV2]
-    products(F, I[I_FY0], n1, wv)
-    for r in range(m):
-        F[wv + nw + r] = 0.0
-    expmv(F, mb + I[I_OG], nb, F[mb + I[I_ONG]], tau, wv, wv2, I[I_FW1], I[I_FW2])
     alpha = F[mb + I[I_OAL]]
+    og = mb + I[I_OG]
+    products(F, I[I_FY0], n1, wv)
+    if F[mb + I[I_ONK]] * abs(tau) <= EXPMV_FALLBACK:
+        expmv_int(F, og, nb, nw, F[mb + I[I_ONK]], tau, wv, wv2, I[I_FW1], I[I_FW2], I[I_FS3])
+        for r in range(m):
+            s = 0.0
+            for p in range(nw):
+                s += F[og + (nw + r) * nb + p] * F[wv2 + p]
+            F[I[I_FW1] + r] = s / alpha
+    else:
+        for r in range(m):
+            F[wv + nw + r] = 0.0
+        expmv(F, og, nb, F[mb + I[I_ONG]], tau, wv, wv2, I[I_FW1], I[I_FW2])
+        for r in range(m):
+            F[I[I_FW1] + r] = F[wv2 + nw + r] / alpha
+    w1 = I[I_FW1]
     for r in range(m):
         if comp:
-            acc(F, I[I_FCMP], n + r, F[z0 + n + r], F[wv2 + nw + r] / alpha, out + n + r)
+            acc(F, I[I_FCMP], n + r, F[z0 + n + r], F[w1 + r], out + n + r)
         else:
-            F[out + n + r] = F[z0 + n + r] + F[wv2 + nw + r] / alpha
+            F[out + n + r] = F[z0 + n + r] + F[w1 + r]
 
 
 @njit(cache=True)
@@ -85,7 +102,19 @@ def advance(F, I, mi, tau, x, z):
             F[cm + i] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def advance_poly(F, I, K, tau, x, z):
+    """As :func:`advance`, from the Taylor vectors of the crossing's sub-step (it
+    starts at the interval start): ``z = x + sum_{k>=1} F[pv + k n1:] tau^k``."""
+    n, n1, cm, pv = I[I_N], I[I_N1], I[I_FCMP], I[I_FPV]
+    for i in range(n):
+        s = 0.0
+        for k in range(K + 2, 0, -1):
+            s = (s + F[pv + k * n1 + i]) * tau
+        acc(F, cm, i, F[x + i], s, z + i)
+
+
+@njit(cache=True, inline="always")
 def step_cached(F, I, crow, x, z):
     """``F[z:]`` = ``[x, E]`` after the cached interval ``crow`` from ``F[x:]``
     (``y0`` holds ``[x, 1]``): slow rows and energies as compensated increments."""
@@ -112,7 +141,7 @@ def step_cached(F, I, crow, x, z):
         acc(F, cm, n + r, F[x + n + r], s, z + n + r)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def noise(F, I, mi, x):
     """State noise at ``F[x:]``, reached in mode ``mi`` (-1: none): round-off near 0
     relative to the running max ``|x_i|`` (updated), plus the motion within the
@@ -135,7 +164,8 @@ def noise(F, I, mi, x):
 
 @njit(cache=True)
 def state_at(F, I, mi, z0, tau, out):
-    """``F[out:]`` = exact ``[x, E]`` at ``tau`` into mode ``mi`` from ``F[z0:]`` (dense output)."""
+    """``F[out:]`` = exact ``[x, E]`` at ``tau`` into mode ``mi`` from ``F[z0:]`` (dense
+    output)."""
     n, n1 = I[I_N], I[I_N1]
     mb = I[I_FMF] + mi * I[I_LF]
     y0, s1 = I[I_FY0], I[I_FS1]

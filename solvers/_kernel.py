@@ -21,16 +21,17 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._kern_layout import (F_MAXSTEP, F_T, F_TEND, F_TPEND, F_ZWIN, I_CPG, I_CTRL, I_FCMP,
-                           I_FINAL, I_FMF, I_FS0, I_FULL, I_FW1, I_FW2, I_FWV, I_FWV2, I_FX,
-                           I_FXC, I_FXP, I_FXQ, I_FY0, I_FZ, I_HITS, I_ICNT, I_IINFO, I_IMI,
-                           I_IRI, I_K, I_LF, I_LI, I_M, I_MAXEV, I_MODE, I_N, I_N1, I_NB, I_NE,
-                           I_NEED_A, I_NEED_B, I_NEED_C, I_NLOC, I_NR, I_NS, I_NSTEPS, I_NSW,
-                           I_NW, I_OAL, I_OG, I_ONG, I_PEND, I_PEND_FORCED, I_PEND_OLD,
-                           I_PEND_SW, I_RESETMODE, I_TEV, I_USETEV, I_ZCNT, I_ZPOS)
-from ._kern_math import copyv, expmv, mv
-from ._kern_step import (acc, advance, energy, noise, products, push_sample, state_at,
-                         step_cached)
+from ._kern_layout import (F_MAXSTEP, F_PVA, F_T, F_TEND, F_TPEND, F_ZWIN, I_CPG, I_CTRL,
+                           I_FCMP, I_FINAL, I_FMF, I_FRESH, I_FS0, I_FULL, I_FW1, I_FW2, I_FWV,
+                           I_FWV2, I_FX, I_FXC, I_FXP, I_FXQ, I_FY0, I_FZ, I_HITS, I_ICNT,
+                           I_IINFO, I_IMI, I_IRI, I_K, I_LF, I_LI, I_M, I_MAXEV, I_MODE, I_N,
+                           I_N1, I_NB, I_NE, I_NEED_A, I_NEED_B, I_NEED_C, I_NLOC, I_NR, I_NS,
+                           I_NSTEPS, I_NSW, I_NW, I_OAL, I_OG, I_ONG, I_PEND, I_PEND_FORCED,
+                           I_PEND_OLD, I_PEND_SW, I_PVK, I_RESETMODE, I_TEV, I_USETEV, I_ZCNT,
+                           I_ZPOS)
+from ._kern_math import copyv, expmv, mv, unmanaged, unmanaged2
+from ._kern_step import (acc, advance, advance_poly, energy, noise, products, push_sample,
+                         state_at, step_cached)
 from ._kernel_scan import cache_fill, cache_lookup, nsub_for, scan
 from ._kernel_select import (SEL_INCONSISTENT, SEL_NEED_MODE, SEL_NEED_RESET, apply_reset,
                              lookup_mode, lookup_reset, select)
@@ -50,6 +51,11 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
     Returns ``DONE``, a resumable request (``NEED_MODE``, ``NEED_RESET``,
     ``BUF_*``) or a failure (``ZENO``, ``INCONSISTENT``, ``MAX_EVENTS``).
     """
+    # owner-less views: no reference counting in the loop (see unmanaged)
+    F, I, sched_t, sched_b, t_eval = (unmanaged(F), unmanaged(I), unmanaged(sched_t),
+                                      unmanaged(sched_b), unmanaged(t_eval))
+    SF, SI, EF, EI = unmanaged2(SF), unmanaged(SI), unmanaged(EF), unmanaged2(EI)
+    RSF, RSI, ZF, ZI = unmanaged2(RSF), unmanaged2(RSI), unmanaged(ZF), unmanaged(ZI)
     n, m, n1, nw, nb = I[I_N], I[I_M], I[I_N1], I[I_NW], I[I_NB]
     N = n + m
     K = sched_t.shape[0]
@@ -118,6 +124,7 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
             I[I_MODE] = new_mi
             I[I_PEND] = P_NONE
             I[I_FULL] = 0 if pend == P_GUARD else 1
+            I[I_FRESH] = 0 if jumped else 1     # the selection's guard values hold
             if pend == P_INIT:
                 continue
             k = I[I_NE]
@@ -210,6 +217,7 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
                     crow = cache_fill(F, I, mi, h, nsub)
             if I[irow + 1] > 0:
                 j, tau = scan(F, I, mi, h, t, crow, nsub)
+        I[I_FRESH] = 0
         I[I_NSTEPS] += 1
         t_ev = t + tau
         if tau >= h or t_ev > t_next:
@@ -230,7 +238,10 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
             F[y0 + n] = 1.0
         if j >= 0:
             # guard crossing at t + tau: x (as an increment, like E) and E exactly
-            advance(F, I, mi, tau, x, xp)
+            if I[I_PVK] > 0 and F[F_PVA] == 0.0 and I[I[I_ICNT]] == 0:
+                advance_poly(F, I, I[I_PVK], tau, x, xp)    # the root's own polynomial
+            else:
+                advance(F, I, mi, tau, x, xp)
             if m > 0:
                 t0 = 0.0
                 if crow >= 0 and I[I[I_ICNT]] > 0:
@@ -265,7 +276,6 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
                 if m > 0:
                     energy(F, I, mi, x, h, z, True)
             copyv(F, z, x, N)
-            noise(F, I, mi, x)
         F[F_T] = t_next
         I[I_FULL] = 1
         if is_edge:
@@ -283,3 +293,5 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
                 I[I_PEND_SW] = b
                 I[I_PEND_OLD] = mi
                 I[I_PEND_FORCED] = new_key
+        if h > 0.0 and I[I_PEND] == P_NONE:
+            noise(F, I, mi, x)                  # (an event sets it itself)

@@ -19,19 +19,20 @@ import math
 
 from numba import njit
 
-from ._kern_layout import (F_DT, F_REL, I_CPE, I_CPG, I_CPH, I_CPS, I_FCF, I_FDA,
-                           I_FFL, I_FMF, I_FSA, I_FSG, I_FTH, I_FW1, I_FW2, I_FYA, I_FYB,
-                           I_FYBUF, I_FY0, I_FYS, I_GS, I_ICI, I_ICNT, I_IMI, I_LC, I_LCI,
-                           I_LF, I_LI, I_M, I_N, I_N1, I_NB, I_NEXPM, I_NSUBMIN, I_NW, I_OAL,
-                           I_OG, I_OGD, I_OM, I_ONM, I_OOM, I_S)
+from ._kern_layout import (F_DT, F_PVA, F_REL, I_CPE, I_CPG, I_CPH, I_CPS, I_FCF, I_FDA, I_FFL,
+                           I_FMF, I_FPC, I_FPV, I_FRESH, I_FSA, I_FSG, I_FTH, I_FW1, I_FW2,
+                           I_FY0, I_FYA, I_FYB, I_FYBUF, I_GS, I_ICI, I_ICNT, I_IMI, I_LC,
+                           I_LCI, I_LF, I_LI, I_M, I_N, I_N1, I_NB, I_NEXPM, I_NSUBMIN, I_NW,
+                           I_OAL, I_OG, I_OGD, I_OM, I_ONM, I_OOM, I_PVK, I_S)
 from ._kern_math import copyv, expmv, mvinc, rdot
+from ._kern_roots import THETA_POLY, crossing_poly, guard_poly, taylor_vectors
 from ._linalg import expm2_inc_nb, expm2_nb, expm_nb
 
 EPS = 2.220446049250313e-16
 MAX_SUB = 1024
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def nsub_for(F, I, mi, h):
     """Sub-steps for scanning ``h`` in mode ``mi``.
 
@@ -51,7 +52,7 @@ def nsub_for(F, I, mi, h):
     return nsub
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def cache_lookup(F, I, mi, h, nsub, tscale):
     """F offset of the cache row of ``(mi, h, nsub)``, -1 if absent (a leaf).
     ``h`` matches to a few ulps of ``t`` (PWM lengths jitter by rounding)."""
@@ -201,19 +202,21 @@ def _crossing_in(F, I, ma, nrm, a, b, sa, da, sb, db, thr, theta, gb, d, tol_t):
                   gb + 3 * n1, d, theta, tol_t)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def scan(F, I, mi, h, tabs, crow, nsub):
     """Earliest guard crossing of mode ``mi`` within ``(0, h]`` from ``y0``.
 
-    Returns ``(j, tau)``, ``j = -1`` if none. On a crossing ``F[ystar:]``
-    holds ``y(tau)`` and ``I[icnt]`` the sub-step index; otherwise
-    ``F[ya:]`` holds ``y(h)``.
+    Returns ``(j, tau)``, ``j = -1`` if none; on a crossing ``I[icnt]`` holds
+    the sub-step index, and ``I[I_PVK] > 0`` if the Taylor vectors of that
+    sub-step (start ``F[F_PVA]``) are at ``F[I_FPV:]``. Guards constant in
+    the mode (``G1 = 0``) are checked at the start only; right after the
+    mode's selection (``I[I_FRESH]``) the start values come from it.
     """
     n, n1, gs = I[I_N], I[I_N1], I[I_GS]
     rel, dt = F[F_REL], F[F_DT]
-    y0, ya, yb, ys = I[I_FY0], I[I_FYA], I[I_FYB], I[I_FYS]
+    y0, ya, yb = I[I_FY0], I[I_FYA], I[I_FYB]
     w1, w2 = I[I_FW1], I[I_FW2]
-    th, sa, da, fl, sg = I[I_FTH], I[I_FSA], I[I_FDA], I[I_FFL], I[I_FSG]
+    th, sa, da, fl, sg, pc = I[I_FTH], I[I_FSA], I[I_FDA], I[I_FFL], I[I_FSG], I[I_FPC]
     mb = I[I_FMF] + mi * I[I_LF]
     ma = mb + I[I_OM]
     nrm = F[mb + I[I_ONM]]
@@ -221,8 +224,16 @@ def scan(F, I, mi, h, tabs, crow, nsub):
     ng = I[irow + 1]
     copyv(F, y0, ya, n1)
     tol_t = 2.0 * EPS * (abs(tabs) + h)
+    I[I_PVK] = 0
+    pv = I[I_FPV]
+    moving = False
+    fresh = I[I_FRESH] == 1
     for j in range(ng):
         gb = mb + I[I_OGD] + j * gs
+        moving = moving or F[gb + 5 * n1] != 0.0
+        if fresh:                   # values and noise from the selection: not violated
+            F[th + j] = max(F[sa + j], 0.0)
+            continue
         d = float(I[irow + 2 + 2 * j])
         F[sa + j] = d * rdot(F, gb, ya, n1)
         F[da + j] = d * rdot(F, gb + n1, ya, n1)
@@ -236,14 +247,15 @@ def scan(F, I, mi, h, tabs, crow, nsub):
         tol = rel * tol + F[fl + j] + dt * abs(F[da + j])
         if F[sa + j] > tol:
             # violated at the start (after a reset): fires now
-            copyv(F, ya, ys, n1)
             I[I[I_ICNT]] = 0
             return j, 0.0
         F[th + j] = max(F[sa + j], 0.0)
-    dt = h / nsub
+    if not moving:
+        return -1, 0.0
+    hs = h / nsub
     for q in range(nsub):
-        a = q * dt
-        b = h if q == nsub - 1 else (q + 1) * dt
+        a = q * hs
+        b = h if q == nsub - 1 else (q + 1) * hs
         if crow >= 0:
             mvinc(F, crow + I[I_CPS], n1, ya, yb)
         else:
@@ -252,6 +264,8 @@ def scan(F, I, mi, h, tabs, crow, nsub):
         tbest = 0.0
         for j in range(ng):
             gb = mb + I[I_OGD] + j * gs
+            if F[gb + 5 * n1] == 0.0:
+                continue                        # constant in this mode
             d = float(I[irow + 2 + 2 * j])
             sb = d * rdot(F, gb, yb, n1)
             db = d * rdot(F, gb + n1, yb, n1)
@@ -260,16 +274,23 @@ def scan(F, I, mi, h, tabs, crow, nsub):
                 tol += F[gb + 3 * n1 + i] * max(abs(F[ya + i]), abs(F[yb + i]))
             tol = rel * tol + F[fl + j]
             if sb > F[th + j] + tol or (F[da + j] > 0.0 and db < 0.0):
-                tau = _crossing_in(F, I, ma, nrm, a, b, F[sa + j], F[da + j], sb, db,
-                                   F[th + j] + tol, F[th + j], gb, d, tol_t)
+                x = nrm * (b - a)
+                if x <= THETA_POLY:             # Newton on the Taylor polynomial
+                    if I[I_PVK] == 0 or F[F_PVA] != a:
+                        I[I_PVK] = taylor_vectors(F, I, ma, ya, x, pv)
+                        F[F_PVA] = a
+                    K = guard_poly(F, I, gb, d, I[I_PVK], pv, pc)
+                    tau = crossing_poly(F, I, pc, K, a, b, F[sa + j], F[da + j], sb, db,
+                                        F[th + j] + tol, F[th + j], gb, ya, tol_t)
+                else:
+                    tau = _crossing_in(F, I, ma, nrm, a, b, F[sa + j], F[da + j], sb, db,
+                                       F[th + j] + tol, F[th + j], gb, d, tol_t)
                 if tau >= 0.0 and (jbest < 0 or tau < tbest):
                     jbest = j
                     tbest = tau
             F[sa + j] = sb
             F[da + j] = db
         if jbest >= 0:
-            expmv(F, ma, n1, nrm, tbest - a, ya, ys, w1, w2)
-            I[I_NEXPM] += 1
             I[I[I_ICNT]] = q
             return jbest, tbest
         copyv(F, yb, ya, n1)

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._kern_layout import (F_DT, F_REL, I_AUTO, I_FMF, I_FRF, I_FSG, I_GS, I_IBITS,
+from ._kern_layout import (F_DT, F_REL, I_AUTO, I_FDA, I_FFL, I_FMF, I_FRF, I_FSA, I_FSG,
+                           I_GS, I_IBITS,
                            I_IINFO, I_IMI, I_IRI, I_IVIS, I_LF, I_LI, I_M, I_N, I_N1, I_NMODES,
                            I_NRES, I_OGD)
 
@@ -17,7 +18,7 @@ SEL_OK, SEL_NEED_MODE, SEL_NEED_RESET, SEL_INCONSISTENT = 0, 1, 2, 3
 MAX_COMBO_BITS = 12
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def lookup_mode(I, key):
     """Index of ``key`` in the mode table, -1 if not derived yet."""
     base, li = I[I_IMI], I[I_LI]
@@ -27,7 +28,7 @@ def lookup_mode(I, key):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def lookup_reset(I, old, new):
     """Index of the reset map ``old -> new``, -1 if unknown."""
     base = I[I_IRI]
@@ -37,7 +38,7 @@ def lookup_reset(I, old, new):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def popcount(v):
     c = 0
     while v:
@@ -46,18 +47,20 @@ def popcount(v):
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def violators(F, I, mi, x):
     """Bit mask of the switches whose guards in mode ``mi`` are violated at ``F[x:]``.
 
     With ``s = dir * g``: violated when ``s > tol``, or ``|s| <= tol`` and
     ``ds/dt`` along the mode's flow exceeds its round-off tolerance. ``tol``
     is the scale-aware noise of :func:`solvers.selection.guard_noise` with the
-    state noise at ``F[I_FSG:]`` (set at the event by the kernel).
+    state noise at ``F[I_FSG:]`` (set at the event by the kernel). Leaves
+    ``s``, ``ds/dt`` and the noise floor of each guard in ``F[I_FSA:]``,
+    ``F[I_FDA:]``, ``F[I_FFL:]`` (the scan of the selected mode starts from them).
     """
     n, n1, gs = I[I_N], I[I_N1], I[I_GS]
     rel, dt = F[F_REL], F[F_DT]
-    sg = I[I_FSG]
+    sg, sa, da, fo = I[I_FSG], I[I_FSA], I[I_FDA], I[I_FFL]
     row = I[I_FMF] + mi * I[I_LF] + I[I_OGD]
     irow = I[I_IMI] + mi * I[I_LI]
     mask = 0
@@ -77,6 +80,9 @@ def violators(F, I, mi, x):
             tol_d += F[b + 4 * n1 + i] * abs(F[x + i])
         s *= d
         sd *= d
+        F[sa + j] = s
+        F[da + j] = sd
+        F[fo + j] = fl
         tol = rel * tol + fl + dt * abs(sd)
         bit = 1 << I[irow + 3 + 2 * j]
         if s > tol or (s >= -tol and sd > rel * tol_d):
@@ -84,7 +90,7 @@ def violators(F, I, mi, x):
     return mask
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def apply_reset(F, I, ri, x, out):
     """``F[out:] = R F[x:] + r`` of reset ``ri``; True if the state changed."""
     N = I[I_N] + I[I_M]
@@ -99,7 +105,7 @@ def apply_reset(F, I, ri, x, out):
     return changed
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def select(F, I, old_key, forced, x, xc, two_phase):
     """Consistent key after an event at state ``F[x:]``, or a request for Python.
 

@@ -30,7 +30,8 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["expm", "expm_nb", "expm2_nb", "expm2_inc_nb", "matmul_nb", "matvec_nb", "solve_nb", "copy1", "copy2"]
+__all__ = ["expm", "expm_nb", "expm2_nb", "expm2_inc_nb", "matmul_nb", "matvec_nb", "solve_nb",
+           "copy1", "copy2"]
 
 # Pade coefficients b_k of degrees 3, 5, 7, 9, 13, concatenated (offsets in _OFF),
 # and the 1-norm bounds theta_m (Higham 2005, Table 2.3).
@@ -324,18 +325,24 @@ def expm2_inc_nb(A, scale, q):
     """
     D, s, zc, alpha = _pade_dev(A, scale)
     tmp = np.empty_like(D)
-    levels = np.array([max(s - N_PLAIN, 0), s, max(s + q - N_PLAIN, 0), s + q])
-    order = np.argsort(levels)
-    snaps = [D, D, D, D]
-    done = 0
-    for k in order:
-        D, tmp = _square_dev(D, tmp, levels[k] - done)
-        done = levels[k]
-        snaps[k] = D.copy()
-    Ra = _finish(snaps[0], tmp, s - levels[0], zc, alpha)
-    Rb = _finish(snaps[2], tmp, s + q - levels[2], zc, alpha)
-    Sa, fa = _mixed(snaps[1], Ra, zc, alpha)
-    Sb, fb = _mixed(snaps[3], Rb, zc, alpha)
+    # deviation-form levels: la (then plain squarings: Ra), s (DA), lb (Rb), s + q (DB);
+    # la <= min(s, lb) <= max(s, lb) <= s + q
+    la, lb = max(s - N_PLAIN, 0), max(s + q - N_PLAIN, 0)
+    D, tmp = _square_dev(D, tmp, la)
+    Ra = _finish(D, tmp, s - la, zc, alpha)
+    lo, hi = min(s, lb), max(s, lb)
+    D, tmp = _square_dev(D, tmp, lo - la)
+    Dlo = D.copy()
+    D, tmp = _square_dev(D, tmp, hi - lo)
+    if lo == s:
+        DA = Dlo
+        Rb = _finish(D, tmp, s + q - lb, zc, alpha)
+    else:
+        DA = D.copy()
+        Rb = _finish(Dlo, tmp, s + q - lb, zc, alpha)
+    D, tmp = _square_dev(D, tmp, s + q - hi)
+    Sa, fa = _mixed(DA, Ra, zc, alpha)
+    Sb, fb = _mixed(D, Rb, zc, alpha)
     return Sa, fa, Sb, fb
 
 

@@ -86,6 +86,7 @@ class _Tables:
         row[L.onm] = np.abs(M).sum(axis=0).max()
         row[L.ong] = np.abs(Gs).sum(axis=0).max()
         row[L.oal] = alpha
+        row[L.onk] = np.abs(G[:nw, :nw]).sum(axis=0).max() if nw else 0.0
         mi = L.MI(self.I)[i]
         mi[:] = 0
         mi[0], mi[1] = mask, len(guards)
@@ -97,7 +98,7 @@ class _Tables:
             row[b + 2 * n1:b + 3 * n1] = g0 @ M @ M
             row[b + 3 * n1:b + 4 * n1] = np.abs(g0)
             row[b + 4 * n1:b + 5 * n1] = np.abs(g0) @ np.abs(M)
-            row[b + 5 * n1] = np.abs(g0[:n]).sum()
+            row[b + 5 * n1] = float(np.any(g0 @ M != 0.0))     # moves in this mode
             mi[2 + 2 * j], mi[3 + 2 * j] = g.direction, g.switch
         L.CI(self.I)[i] = 0
 
@@ -134,8 +135,9 @@ class _Tables:
 
 
 def _outputs(N, cs, ce, cr, zeno_events):
-    z = np.zeros
-    return [z((1 + N, cs)), z(cs, np.int64), z(ce), z((4, ce), np.int64),
+    """Output tables (the kernel writes every entry it reports: no zeroing)."""
+    e, z = np.empty, np.zeros
+    return [e((1 + N, cs)), e(cs, np.int64), e(ce), e((4, ce), np.int64),
             z((cr, 1 + 2 * N)), z((cr, 2), np.int64),
             z(zeno_events + 1), z(zeno_events + 1, np.int64)]
 
@@ -163,7 +165,7 @@ def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched
     tabs = _Tables(n, m)
     use_t_eval = t_eval is not None
     te = np.ascontiguousarray(t_eval if use_t_eval else np.zeros(0), dtype=float)
-    n_guess = 2 * sched_t.size + 16
+    n_guess = 2 * sched_t.size + 16             # np.empty: untouched room costs nothing
     OT = _outputs(N, (te.size + 8) if use_t_eval else 2 * n_guess, n_guess, 16, zeno_events)
     F, I = tabs.F, tabs.I
     F[LY.F_T] = F[LY.F_TPEND] = t0
@@ -182,6 +184,8 @@ def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched
              np.ascontiguousarray(sched_b, dtype=np.int64), te)
     status, message = 0, "The solver successfully reached the end of the integration interval."
     while True:
+        # every array is C-contiguous and alive through the call (the kernel takes
+        # owner-less views of them)
         code = K.run(tabs.F, tabs.I, *sched, *OT)
         F, I = tabs.F, tabs.I
         if code == K.DONE:

@@ -56,13 +56,17 @@ def pwm_schedule(frequency, duty, *, on_state=(True,), off_state=None, offset=0.
         if duty in (0.0, 1.0):
             times, is_on = t_on, np.full(k.size, duty == 1.0)
         else:
-            times = np.column_stack([t_on, t_on + Ton]).ravel()
-            is_on = np.tile([True, False], k.size)
-        before = times <= t0
-        state0 = is_on[np.flatnonzero(before)[-1]]
-        keep = (times > t0) & (times <= t1)
-        times = np.concatenate(([t0], times[keep]))
-        is_on = np.concatenate(([state0], is_on[keep]))
-        return times, np.where(is_on[:, None], on[None, :], off[None, :])
+            times = np.empty(2 * k.size)
+            times[0::2], times[1::2] = t_on, t_on + Ton
+            is_on = np.zeros(2 * k.size, dtype=bool)
+            is_on[0::2] = True
+        # times are sorted: the entry in force at t0, then the edges in (t0, t1]
+        i0, i1 = np.searchsorted(times, t0, side="right"), np.searchsorted(times, t1, side="right")
+        times = np.concatenate(([t0], times[i0:i1]))
+        is_on = np.concatenate((is_on[i0 - 1:i0], is_on[i0:i1]))
+        states = np.empty((times.size, on.size), dtype=bool)
+        for j in range(on.size):
+            states[:, j] = (is_on & on[j]) | (~is_on & off[j])
+        return times, states
 
     return schedule

@@ -119,3 +119,21 @@ def test_expm2_both_results(q):
     assert np.allclose(P, sl.expm(0.01 * A), rtol=1e-14, atol=1e-15)
     ref = sl.expm(0.01 * 2 ** q * A)
     assert np.allclose(Q, ref, rtol=1e-13, atol=1e-14 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("scale", [1e-3, 1.0, 40.0])
+def test_increment_form_propagators(scale):
+    """expm2_inc_nb: exp(.) y = f * y + S y, with f = 1 on rows that do not decay
+    much (S their deviation exp - I) and 0 on strongly decaying rows."""
+    from solvers._linalg import expm2_inc_nb
+    rng = np.random.default_rng(5)
+    B = rng.standard_normal((5, 5))
+    A = -(B @ B.T + np.eye(5)) + 0.5 * (B - B.T)
+    A[2, :] = 0.0                                    # a constant: always an increment row
+    for q in (0, 2):
+        Sa, fa, Sb, fb = expm2_inc_nb(np.ascontiguousarray(A), scale, q)
+        for S, f, t in ((Sa, fa, scale), (Sb, fb, scale * 2 ** q)):
+            E = sl.expm(A * t)
+            assert np.allclose(S + np.diag(f), E, rtol=1e-13, atol=1e-14)
+            assert np.array_equal(f, (np.diag(E) >= 0.5).astype(float))
+            assert f[2] == 1.0 and not S[2].any()

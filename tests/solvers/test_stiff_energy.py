@@ -91,3 +91,24 @@ def test_stiff_engine_agrees_on_the_stiff_mode():
     assert res.x[2, -1] == pytest.approx(x_cf[2], rel=1e-8)
     assert np.allclose(res.x[3:, -1], E_cf, rtol=1e-7)
     assert abs(balance(res.x[3:, -1], stored, x0, res.x[:3, -1])) < 1e-7
+
+
+@pytest.mark.parametrize("R", [1e2, 1e4])
+def test_dense_samples_of_badly_scaled_states(R):
+    """Dense output (the Taylor series of expmv, not the cached exponentials) with a
+    coil flux of 2e-3 beside a charge of 200: every sample's energies match the
+    closed form. A normwise Taylor stopping test truncated the small components
+    (1e-10 relative in the energies)."""
+    _, _, quad, _ = leak_charge_mode(R)
+    m = quad[0].shape[0]
+    x0 = np.array([W0, 2e-3, 200.0])
+    lam = 2 * R / COIL["L"]                                  # the fast eigenvalue
+    te = np.sort(np.random.default_rng(2).uniform(0.0, 12.0 / lam, 25))
+    res = simulate_hybrid(_one_mode_system(R), (0.0, te[-1]), np.concatenate([x0, np.zeros(m)]),
+                          engine="exact", t_eval=te)
+    assert res.success, res.message
+    for k, t in enumerate(te):
+        x_cf, E_cf = closed_form(R, x0, t)
+        assert np.allclose(res.x[3:, k], E_cf, rtol=1e-13, atol=0), t
+        assert res.x[2, k] == pytest.approx(x_cf[2], rel=1e-15)
+        assert abs(res.x[1, k] - x_cf[1]) <= 1e-14 * x0[1]
