@@ -96,8 +96,19 @@ def _expmv_pade(F, a, d, t, v, out):
         F[out + i] = s + f[i] * F[v + i]
 
 
+@njit(cache=True, inline="always")
+def taylor_degree(an):
+    """Terms of a Taylor step of 1-norm ``an`` for an a-priori remainder below TAYLOR_TOL."""
+    kmax = 0
+    c = 1.0
+    while c * an * _INV[kmax + 1] >= TAYLOR_TOL and kmax < 60:
+        kmax += 1
+        c *= an * _INV[kmax]
+    return kmax
+
+
 @njit(cache=True)
-def _expmv_taylor(F, a, d, an_total, t, v, out, w1, w2):
+def _expmv_taylor(F, a, d, an_total, t, v, out, w1, w2, increment):
     """Taylor part of ``expmv`` (a call-free leaf).
 
     ``s`` steps of 1-norm <= ``THETA_STEP``; each sums terms until the
@@ -106,20 +117,19 @@ def _expmv_taylor(F, a, d, an_total, t, v, out, w1, w2):
     termination). A normwise test (against ``|out|_inf``) truncated the small
     components of badly scaled states (a coil flux of 3e-3 beside a charge of
     200): energy integrals came out 1e-10 off.
+
+    With ``increment``, ``F[out:]`` receives ``exp(t A) v - v``, summed on its own (no
+    rounding against ``|v|``; the termination test is then against the increment).
     """
     for i in range(d):
-        F[out + i] = F[v + i]
+        F[out + i] = 0.0 if increment else F[v + i]
     s = int(math.ceil(an_total / THETA_STEP))
     h = t / s
     an = an_total / s
-    kmax = 0
-    c = 1.0
-    while c * an * _INV[kmax + 1] >= TAYLOR_TOL and kmax < 60:
-        kmax += 1
-        c *= an * _INV[kmax]
+    kmax = taylor_degree(an)
     for _ in range(s):
         for i in range(d):
-            F[w1 + i] = F[out + i]
+            F[w1 + i] = F[out + i] + (F[v + i] if increment else 0.0)
         small = 0
         for k in range(1, kmax + 1):
             f = h * _INV[k]
@@ -156,47 +166,7 @@ def expmv(F, a, d, nrm, t, v, out, w1, w2):
     elif x > EXPMV_FALLBACK:
         _expmv_pade(F, a, d, t, v, out)
     else:
-        _expmv_taylor(F, a, d, x, t, v, out, w1, w2)
-
-
-@njit(cache=True)
-def _expmv_taylor_inc(F, a, d, an_total, t, v, out, w1, w2):
-    """``F[out:] = exp(t A) v - v`` by the Taylor series of :func:`_expmv_taylor`,
-    the increment summed on its own (no rounding against ``|v|``)."""
-    for i in range(d):
-        F[out + i] = 0.0
-    s = int(math.ceil(an_total / THETA_STEP))
-    h = t / s
-    an = an_total / s
-    kmax = 0
-    c = 1.0
-    while c * an * _INV[kmax + 1] >= TAYLOR_TOL and kmax < 60:
-        kmax += 1
-        c *= an * _INV[kmax]
-    for _ in range(s):
-        for i in range(d):
-            F[w1 + i] = F[v + i] + F[out + i]
-        small = 0
-        for k in range(1, kmax + 1):
-            f = h * _INV[k]
-            for i in range(d):
-                acc = 0.0
-                base = a + i * d
-                for q in range(d):
-                    acc += F[base + q] * F[w1 + q]
-                F[w2 + i] = f * acc
-            done = True
-            for i in range(d):
-                u = F[w2 + i]
-                F[w1 + i] = u
-                F[out + i] += u
-                done = done and abs(u) <= TAYLOR_TOL * abs(F[out + i])   # vs the increment
-            if done:
-                small += 1
-                if small == 2:
-                    break
-            else:
-                small = 0
+        _expmv_taylor(F, a, d, x, t, v, out, w1, w2, False)
 
 
 @njit(cache=True)
@@ -225,7 +195,7 @@ def expmv_mixed(F, a, d, nrm, t, v, out, w1, w2, fl):
         for i in range(d):
             F[out + i] = 0.0
     else:
-        _expmv_taylor_inc(F, a, d, x, t, v, out, w1, w2)
+        _expmv_taylor(F, a, d, x, t, v, out, w1, w2, True)
 
 
 @njit(cache=True)
@@ -246,11 +216,7 @@ def expmv_int(F, a, ld, d, nrm, t, v, out, w1, w2, w3):
     s = max(int(math.ceil(x / THETA_STEP)), 1)
     h = t / s
     an = x / s
-    kmax = 0
-    c = 1.0
-    while c * an * _INV[kmax + 1] >= TAYLOR_TOL and kmax < 60:
-        kmax += 1
-        c *= an * _INV[kmax]
+    kmax = taylor_degree(an)
     for _ in range(s):
         for i in range(d):
             F[w1 + i] = F[w3 + i]
@@ -306,3 +272,26 @@ def unmanaged(a):
 def unmanaged2(a):
     """2-D (C-contiguous) version of :func:`unmanaged`."""
     return carray(_voidptr(a.ctypes.data), (a.shape[0], a.shape[1]), a.dtype)
+
+
+@njit(cache=True, inline="always")
+def newton_or_bisect(tau, f, fp, lo, hi, noise, tol_t):
+    """One safeguarded Newton/bisection step on a bracket with ``f(lo) <= 0 < f(hi)``.
+
+    Returns ``(next tau, lo, hi, done)``.
+    """
+    if f > 0.0:
+        hi = tau
+    else:
+        lo = tau
+    if abs(f) <= noise or hi - lo <= tol_t:
+        return tau, lo, hi, True
+    tn = tau - f / fp if fp != 0.0 else 0.5 * (lo + hi)
+    if lo <= tn <= hi:
+        if abs(tn - tau) <= 0.25 * tol_t:
+            return tau, lo, hi, True         # Newton step below the time resolution
+        if tn == lo or tn == hi:
+            tn = 0.5 * (lo + hi)
+    else:
+        tn = 0.5 * (lo + hi)                 # Newton left the bracket: bisect
+    return tn, lo, hi, False

@@ -14,6 +14,7 @@ from __future__ import annotations
 from numba import njit
 
 from ._kern_layout import I_N1
+from ._kern_math import newton_or_bisect
 
 EPS = 2.220446049250313e-16
 KP = 32                 # most Taylor terms kept (per derivative order)
@@ -85,21 +86,9 @@ def rtsafe_poly(F, pc, K, j, sgn, a, lo, hi, flo, fhi, target, noise, tol_t):
     for _ in range(200):
         f = sgn * poly_at(F, pc, K, j, tau - a) - target
         fp = sgn * poly_at(F, pc, K, j + 1, tau - a)
-        if f > 0.0:
-            hi = tau
-        else:
-            lo = tau
-        if abs(f) <= noise or hi - lo <= tol_t:
+        tau, lo, hi, done = newton_or_bisect(tau, f, fp, lo, hi, noise, tol_t)
+        if done:
             break
-        tn = tau - f / fp if fp != 0.0 else 0.5 * (lo + hi)
-        if lo <= tn <= hi:
-            if abs(tn - tau) <= 0.25 * tol_t:
-                break                  # Newton step below the time resolution
-            if tn == lo or tn == hi:
-                tn = 0.5 * (lo + hi)
-        else:
-            tn = 0.5 * (lo + hi)       # Newton left the bracket: bisect
-        tau = tn
     return tau
 
 

@@ -24,7 +24,7 @@ from ._kern_layout import (F_DT, F_PVA, F_REL, I_CPE, I_CPG, I_CPH, I_CPS, I_FCF
                            I_FY0, I_FYA, I_FYB, I_FYBUF, I_GS, I_ICI, I_ICNT, I_IMI, I_LC,
                            I_LCI, I_LF, I_LI, I_M, I_N, I_N1, I_NB, I_NEXPM, I_NSUBMIN, I_NW,
                            I_OAL, I_OG, I_OGD, I_OM, I_ONM, I_OOM, I_PVK, I_S)
-from ._kern_math import copyv, expmv, mvinc, rdot
+from ._kern_math import copyv, expmv, mvinc, newton_or_bisect, rdot
 from ._kern_roots import THETA_POLY, crossing_poly, guard_poly, taylor_vectors
 from ._linalg import expm2_inc_nb, expm2_nb, expm_nb
 
@@ -143,21 +143,9 @@ def rtsafe(F, I, ma, nrm, ya, a, lo, hi, flo, fhi, r0, r1, rabs, sgn, target, to
         I[I_NEXPM] += 1
         f = sgn * rdot(F, r0, ybuf, n1) - target
         fp = sgn * rdot(F, r1, ybuf, n1)
-        if f > 0.0:
-            hi = tau
-        else:
-            lo = tau
-        if abs(f) <= noise or hi - lo <= tol_t:
+        tau, lo, hi, done = newton_or_bisect(tau, f, fp, lo, hi, noise, tol_t)
+        if done:
             break
-        tn = tau - f / fp if fp != 0.0 else 0.5 * (lo + hi)
-        if lo <= tn <= hi:
-            if abs(tn - tau) <= 0.25 * tol_t:
-                break                  # Newton step below the time resolution
-            if tn == lo or tn == hi:
-                tn = 0.5 * (lo + hi)
-        else:
-            tn = 0.5 * (lo + hi)       # Newton left the bracket: bisect
-        tau = tn
     return tau
 
 
