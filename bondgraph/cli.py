@@ -142,7 +142,6 @@ def cmd_equations(args, out) -> int:
 
 
 def cmd_simulate(args, out) -> int:
-    from .simulation import simulate
     overrides = _parse_set(args.set)
     window = _parse_window(args.window)
     spec = _load(args.model, overrides)
@@ -150,6 +149,10 @@ def cmd_simulate(args, out) -> int:
         raise ModelError(f"--out {args.out}: must end in .csv or .npz")
     if window is not None and window[1] > args.t_end:
         raise ModelError(f"--window {args.window}: ends after --t-end {args.t_end}")
+    if spec.switches:            # warm cache: no sympy (see bondgraph.runtime)
+        from .hybrid import simulate_switched as simulate
+    else:
+        from .simulation import simulate
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         res = simulate(spec, args.t_end, window=window, method=args.method,

@@ -29,6 +29,7 @@ import sympy as sp
 
 from .equations import T, ModeEquations
 from .errors import ModelError
+from .numcode import lambdify
 
 __all__ = ["ModeCode", "ParameterTable", "generate"]
 
@@ -45,7 +46,7 @@ class ParameterTable:
     @classmethod
     def of(cls, parameters) -> "ParameterTable":
         syms = [p.symbol for p in parameters]
-        derived = tuple((p.name, sp.lambdify((syms,), p.definition, "numpy"))
+        derived = tuple((p.name, lambdify((syms,), p.definition))
                         for p in _order_derived(parameters))
         return cls(tuple(p.name for p in parameters), tuple(syms),
                    {p.name: p.value for p in parameters if p.value is not None}, derived)
@@ -140,13 +141,12 @@ def generate(eq: ModeEquations) -> ModeCode:
     Jx = rhs_aug.jacobian(x) if n else sp.zeros(n + m, 0)
     jac_aug = Jx.row_join(sp.zeros(n + m, m))
     args = (T, x, u, rhs_psyms)
-    rhs_f = sp.lambdify(args, rhs_aug, "numpy", cse=True)
-    jac_f = sp.lambdify(args, jac_aug, "numpy", cse=True)
-    in_f = sp.lambdify((T, psyms), [i.value for i in eq.inputs] or [0],
-                       "numpy")
+    rhs_f = lambdify(args, rhs_aug, cse=True)
+    jac_f = lambdify(args, jac_aug, cse=True)
+    in_f = lambdify((T, psyms), [i.value for i in eq.inputs] or [0])
     names = tuple(eq.observed)
-    obs_f = sp.lambdify(args, [eq.observed[k] for k in names], "numpy", cse=True)
-    x0_f = sp.lambdify((psyms,), [s.initial for s in eq.states] or [0], "numpy")
+    obs_f = lambdify(args, [eq.observed[k] for k in names], cse=True)
+    x0_f = lambdify((psyms,), [s.initial for s in eq.states] or [0])
     nu = len(u)
 
     def rhs(t, xa, uu, p):

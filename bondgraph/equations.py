@@ -29,6 +29,7 @@ from types import MappingProxyType
 from typing import Mapping
 
 import networkx as nx
+import numpy as np
 import sympy as sp
 
 from .causality import Causality, StorageCausality, assign_causality
@@ -394,7 +395,7 @@ def _solve_assignments(assign, loops) -> dict:
         except (sp.PolynomialError, ValueError, NotImplementedError):
             A = None
         if A is not None:
-            if sp.simplify(A.det()) == 0:
+            if _singular(A):
                 raise AlgebraicLoopError("singular algebraic loop (the loop's equations "
                                          f"are dependent) through {', '.join(who)}",
                                          element=who[0])
@@ -416,11 +417,28 @@ def _solve_assignments(assign, loops) -> dict:
     return values
 
 
+def _singular(A) -> bool:
+    """``det(A) == 0`` identically. A clearly regular matrix at a generic point of its
+    symbols settles it without the symbolic determinant (slow on resistor networks)."""
+    free = sorted(A.free_symbols, key=str)
+    point = {s: 0.5 + 0.6180339887 * ((7 * j + 3) % 11) / 11 for j, s in enumerate(free)}
+    try:
+        M = np.array(A.xreplace(point).evalf(), dtype=complex)
+        if np.linalg.cond(M) < 1e8:
+            return False
+    except (TypeError, ValueError):
+        pass
+    return sp.simplify(A.det()) == 0
+
+
 def _invert(g, var, result, el):
     """Solve ``y = g(var)`` for ``var`` and return it as a function of ``result`` (= y).
 
     Branches that are not real inverses (checked at sample points) are dropped.
     """
+    slope = sp.diff(g, var)
+    if not slope.has(var) and slope != 0:          # linear law: the inverse is exact
+        return (result - g.xreplace({var: 0})) / slope
     y = sp.Dummy("y", real=True)
     sols = [s for s in sp.solve(sp.Eq(y, g), var) if _real_inverse(s, g, var, y)]
     if len(sols) != 1:

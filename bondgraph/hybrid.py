@@ -29,35 +29,56 @@ import solvers
 
 from .energy import ledger_from_samples
 from .errors import ModelError
+from .model import numeric_values, structure_key
 from .results import SimResult
-from .switching import SwitchedModel
+from .runtime import SwitchedRuntime
 
-__all__ = ["simulate_switched", "hybrid_system", "switched_model", "JumpWarning"]
+__all__ = ["simulate_switched", "hybrid_system", "switched_model", "switched_runtime",
+           "JumpWarning"]
 
-_MODELS: dict[str, SwitchedModel] = {}
+_MODELS: dict = {}                         # structure key -> SwitchedModel (symbolic)
+_RUNTIMES: dict[str, SwitchedRuntime] = {}  # structure key -> numeric runtime
 
 
 class JumpWarning(UserWarning):
     """A mode change forced a storage's state to jump; its energy was booked as lost."""
 
 
-def switched_model(spec) -> SwitchedModel:
-    """The compiled switched model of ``spec``, cached by structure (modes stay derived)."""
-    from .simulation import structure_key
+def switched_model(spec):
+    """The symbolic switched model of ``spec``, cached by structure (modes stay derived)."""
+    from .switching import SwitchedModel      # sympy: only when something is derived
     key = structure_key(spec)
     sm = _MODELS.get(key)
     if sm is None:
         sm = _MODELS[key] = SwitchedModel(spec)
+        _RUNTIMES.setdefault(key, sm.runtime)
+        sm.runtime.save()
     return sm
 
 
-def hybrid_system(sm: SwitchedModel, p: np.ndarray) -> solvers.HybridSystem:
-    """The solver-facing system of ``sm`` at parameter vector ``p``."""
-    n, m = len(sm.x), len(sm.ledger)
+def switched_runtime(spec) -> SwitchedRuntime:
+    """The numeric runtime of ``spec``: from memory, else from the disk cache (no sympy
+    imported), else from the symbolic model. Modes not cached are derived on demand."""
+    key = structure_key(spec)
+    rt = _RUNTIMES.get(key)
+    if rt is None:
+        rt = SwitchedRuntime.load(key, derive=lambda k: switched_model(spec)._symbolic(k))
+        if rt is None:
+            rt = switched_model(spec).runtime
+        _RUNTIMES[key] = rt
+    return rt
+
+
+def hybrid_system(sm, p: np.ndarray, where=None) -> solvers.HybridSystem:
+    """The solver-facing system of ``sm`` (a runtime or a ``SwitchedModel``) at ``p``.
+
+    ``where`` maps switch names to the :class:`~bondgraph.errors.Source` named in errors.
+    """
+    sm = getattr(sm, "runtime", sm)
+    n, m = sm.n, len(sm.ledger)
     N = n + m
     u0 = sm.inputs(0.0, p)
-    varying = bool(sm.time_varying_inputs)
-    u_at = (lambda t: sm.inputs(t, p)) if varying else (lambda t: u0)
+    u_at = (lambda t: sm.inputs(t, p)) if sm.time_varying else (lambda t: u0)
 
     def mode(key):
         mf = sm.mode(key)
@@ -91,7 +112,7 @@ def hybrid_system(sm: SwitchedModel, p: np.ndarray) -> solvers.HybridSystem:
         return RR, rr
 
     return solvers.HybridSystem(n_states=N, n_dynamic=n, controlled=list(sm.controlled),
-                                mode=mode, schedule=sm.schedule(p), reset=reset,
+                                mode=mode, schedule=sm.schedule(p, where), reset=reset,
                                 reset_affine=reset_affine,
                                 switch_names=list(sm.switch_names))
 
@@ -119,10 +140,9 @@ def simulate_switched(spec, t_end: float, *, overrides: Mapping[str, float] | No
         ``n_mode_switches``, ``n_events_located`` and ``n_modes_derived``.
     """
     t_compile = time.perf_counter()
-    from .simulation import numeric_values
-    sm = switched_model(spec)
+    sm = switched_runtime(spec)
     p = sm.parameter_vector({**numeric_values(spec), **(overrides or {})})
-    system = hybrid_system(sm, p)
+    system = hybrid_system(sm, p, {w.name: w.source for w in spec.switches})
     x0 = sm.initial_state(p)
     compile_seconds = time.perf_counter() - t_compile
     derived_before = sum(mf.derive_seconds for mf in sm._modes.values())
@@ -141,11 +161,11 @@ def simulate_switched(spec, t_end: float, *, overrides: Mapping[str, float] | No
     else:
         mode_index = out.mode_index
     signals = {name: X[i] for i, name in enumerate(sm.state_names)}
-    signals.update({f"E[{el}]": X[len(sm.x) + k] for k, (el, _) in enumerate(sm.ledger)})
+    signals.update({f"E[{el}]": X[sm.n + k] for k, (el, _) in enumerate(sm.ledger)})
     signals.update(_observe(sm, out.modes, mode_index, t, X, p))
     jumps = _jump_energy(sm, out.resets, t, p)
     total = sum(float(v[-1]) for v in jumps.values())
-    if jumps and abs(total) > 1e-12 * max(1.0, float(np.max(np.abs(X[:len(sm.x)])))):
+    if jumps and abs(total) > 1e-12 * max(1.0, float(np.max(np.abs(X[:sm.n])))):
         warnings.warn(f"{len(out.resets)} state jump(s) at mode changes removed "
                       f"{total:.6g} J of stored energy (booked under ledger 'jumps')",
                       JumpWarning, stacklevel=2)
@@ -189,19 +209,24 @@ def _add_window_samples(sm, system, out, window):
 
 
 def _observe(sm, modes, mode_index, t, X, p):
-    n = len(sm.x)
+    n = sm.n
     out = {}
     for k, key in enumerate(modes):
         sel = np.nonzero(mode_index == k)[0]
         if sel.size == 0:
             continue
         mf = sm.mode(key)
-        U = [np.asarray(v) for v in sm._u(t[sel], p)] if sm.u else []
-        U = [np.broadcast_to(v, sel.shape) for v in U]
+        U = sm.input_samples(t[sel], p)
         vals = mf.observed(t[sel], X[:n, sel], U, p)
+        whole = sel.size == t.size
         for name, v in zip(mf.observed_names, vals):
-            arr = out.setdefault(name, np.full(t.shape, np.nan))
-            arr[sel] = np.broadcast_to(np.asarray(v, float), sel.shape)
+            v = np.broadcast_to(np.asarray(v, float), sel.shape)
+            if whole:
+                out[name] = np.array(v)
+                continue
+            if name not in out:
+                out[name] = np.full(t.shape, np.nan)
+            out[name][sel] = v
     return out
 
 
@@ -210,7 +235,7 @@ def _jump_energy(sm, resets, t, p) -> dict:
     if len(resets) == 0:
         return {}
     H = sm.mode(resets[0].new_key).energy
-    n = len(sm.x)
+    n = sm.n
     acc = {}
     for rec in resets:
         lost = float(H(rec.x_before[:n], p) - H(rec.x_after[:n], p))

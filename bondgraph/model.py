@@ -22,8 +22,10 @@ The reduced knee of Tucker & Fite (2010), Fig. 4:
 """
 from __future__ import annotations
 
+import hashlib
+import json
 import numbers
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 
 from .errors import ModelError, Source
 
@@ -235,3 +237,22 @@ def _number_or_text(v):
     if isinstance(v, numbers.Real):
         return float(v)
     return str(v)
+
+
+def structure_key(spec: ModelSpec) -> str:
+    """Hash of everything that shapes the equations; numeric parameter values excluded."""
+    d = asdict(spec)
+    for p in d["parameters"]:
+        p["value"] = "<number>" if isinstance(p["value"], float) else p["value"]
+        p.pop("source", None)
+    for section in ("elements", "bonds", "signals", "switches"):
+        for item in d[section]:
+            item.pop("source", None)
+    d.pop("file", None)
+    d.pop("description", None)
+    return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def numeric_values(spec: ModelSpec) -> dict[str, float]:
+    """The numeric parameter values of ``spec`` (derived parameters excluded)."""
+    return {p.name: p.value for p in spec.parameters if isinstance(p.value, float)}

@@ -71,6 +71,22 @@ class SimResult:
             return float(np.mean(yy)) if yy.size else float("nan")
         return float(np.trapezoid(yy, tt) / (tt[-1] - tt[0]))
 
+    def window_means(self, window) -> dict[str, float]:
+        """:meth:`window_mean` of every signal (one set of trapezoid weights for all)."""
+        t0, t1 = window
+        sel = np.nonzero((self.t >= t0) & (self.t <= t1))[0]
+        tt = self.t[sel]
+        if tt.size < 2 or tt[-1] <= tt[0]:
+            return {k: self.window_mean(k, window) for k in self.signals}
+        if sel[-1] - sel[0] + 1 == sel.size:
+            sel = slice(sel[0], sel[-1] + 1)       # contiguous: views, no copies
+        dt = np.diff(tt)
+        w = np.zeros(tt.size)
+        w[:-1] += dt
+        w[1:] += dt
+        w /= 2.0 * (tt[-1] - tt[0])
+        return {k: float(np.dot(w, y[sel])) for k, y in self.signals.items()}
+
     def ledger_over(self, window) -> Ledger:
         """Energy ledger over a sub-window of the run."""
         if self.ledger_fn is None:
@@ -85,7 +101,7 @@ class SimResult:
             "success": self.success, "message": self.message,
             "t_end": float(self.t[-1]), "window": list(map(float, window)),
             "final": {k: _num(v[-1]) for k, v in self.signals.items()},
-            "mean": {k: _num(self.window_mean(k, window)) for k, v in self.signals.items()},
+            "mean": {k: _num(v) for k, v in self.window_means(window).items()},
             "energy": led.as_dict() if led is not None else None,
             "stats": dict(self.stats),
         }

@@ -20,10 +20,8 @@ True
 """
 from __future__ import annotations
 
-import hashlib
-import json
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Mapping
 
 import numpy as np
@@ -34,26 +32,12 @@ from .codegen import ModeCode, generate
 from .energy import ledger_from_samples
 from .equations import ModeEquations, derive
 from .graph import build_graph
-from .model import ModelSpec
+from .model import ModelSpec, numeric_values, structure_key
 from .results import SimResult
 
-__all__ = ["CompiledModel", "compile_model", "simulate", "structure_key"]
+__all__ = ["CompiledModel", "compile_model", "simulate", "structure_key", "numeric_values"]
 
 _CACHE: dict[str, "CompiledModel"] = {}
-
-
-def structure_key(spec: ModelSpec) -> str:
-    """Hash of everything that shapes the equations; numeric parameter values excluded."""
-    d = asdict(spec)
-    for p in d["parameters"]:
-        p["value"] = "<number>" if isinstance(p["value"], float) else p["value"]
-        p.pop("source", None)
-    for section in ("elements", "bonds", "signals", "switches"):
-        for item in d[section]:
-            item.pop("source", None)
-    d.pop("file", None)
-    d.pop("description", None)
-    return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()
 
 
 @dataclass(frozen=True)
@@ -68,11 +52,6 @@ class CompiledModel:
     def parameter_vector(self, overrides=None):
         """This spec's own numbers (the cache may hold another spec's), then ``overrides``."""
         return self.code.parameter_vector({**numeric_values(self.spec), **(overrides or {})})
-
-
-def numeric_values(spec: ModelSpec) -> dict[str, float]:
-    """The numeric parameter values of ``spec`` (derived parameters excluded)."""
-    return {p.name: p.value for p in spec.parameters if isinstance(p.value, float)}
 
 
 def compile_model(spec: ModelSpec) -> CompiledModel:

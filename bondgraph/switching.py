@@ -23,44 +23,22 @@ Controlled switches follow a schedule: ``pwm`` (``frequency``, ``duty``,
 """
 from __future__ import annotations
 
-import math
-import time
-from dataclasses import dataclass
 from typing import Callable
 
-import numpy as np
 import sympy as sp
 
 from .causality import assign_causality
-from .cache import ModeCache
-from .codegen import ParameterTable
+from .codegen import ParameterTable, _order_derived
+from .numcode import function_source
 from .elements import Role
 from .equations import T, _Names, _parameters, derive_mode, sym
 from .errors import CausalityConflict, DerivationError, ModelError, ModelErrors
 from .expr import parse_expression
 from .graph import build_graph
-from .model import ModelSpec
+from .model import ModelSpec, structure_key
+from .runtime import ModeFunctions, SwitchedRuntime
 
 __all__ = ["SwitchedModel", "ModeFunctions"]
-
-
-@dataclass(frozen=True)
-class ModeFunctions:
-    """Numeric functions of one mode, all of ``(t, x, u, p)`` over the global state."""
-
-    key: tuple
-    energy: Callable                 # (x, p) -> total stored energy
-    rhs: Callable
-    jac: Callable
-    affine: Callable | None          # (u, p) -> (A, b)
-    quadratic: Callable | None       # (u, p) -> (Q, L, c)
-    guards: tuple                    # (switch index, direction, g(t,x,u,p), grad(u,p)|None, d(u,p))
-    reset: Callable | None           # (x, u, p) -> x, or None when no storage is slaved
-    reset_affine: Callable | None    # (u, p) -> (R, r)
-    observed: Callable
-    observed_names: tuple
-    derive_seconds: float
-    from_cache: bool = False
 
 
 class SwitchedModel:
@@ -106,10 +84,9 @@ class SwitchedModel:
         self.ledger = tuple([(k, "supplied") for k in self.supply_names] +
                             [(k, "dissipated") for k in self.dissipator_names])
         self.u = tuple(names.inputs[k] for k in self.input_names)
-        self._modes: dict[tuple, ModeFunctions] = {}
-        from .simulation import structure_key
-        self.cache = ModeCache(structure_key(spec))
-        self._init_fns()
+        self.runtime = SwitchedRuntime(*self._numeric_parts(), structure_key(spec),
+                                       derive=self._symbolic)
+        self.cache = self.runtime.cache
 
     # -- validation -----------------------------------------------------------
     def _check_switches(self):
@@ -131,88 +108,86 @@ class SwitchedModel:
         if errors:
             raise ModelErrors(errors)
 
-    def _num(self, value, w):
-        """A switch option as a function of the parameter vector."""
+    def _option(self, value, w):
+        """A switch option as an expression of the parameters."""
         if isinstance(value, (int, float)):
-            return lambda p: float(value)
-        expr = parse_expression(str(value), self.names.params, source=w.source, element=w.name)
-        return sp.lambdify((list(self.table.symbols),), expr, "numpy")
+            return sp.Float(float(value))
+        return parse_expression(str(value), self.names.params, source=w.source, element=w.name)
 
-    def _init_fns(self):
+    def _numeric_parts(self):
+        """``(meta, sources)`` of the :class:`SwitchedRuntime` (generated code, no sympy)."""
         syms = list(self.table.symbols)
+        sources = {}
+        derived = []
+        for i, prm in enumerate(_order_derived(self.parameters)):
+            derived.append(prm.name)
+            sources[f"derived_{i}"] = function_source(f"derived_{i}", (syms,), prm.definition)
         x0 = []
         for name in self.storage_names:
             el = self.bg.element(name)
             x0.append(self.names.parse(el.initial, el) if el.initial else sp.Integer(0))
         for s in self.spec.signals:
             x0.append(self.names.parse(s.initial, s) if s.initial else sp.Integer(0))
-        self._x0 = sp.lambdify((syms,), x0 or [0], "numpy")
-        inputs = []
-        for k in self.input_names:
-            el = self.bg.element(k)
-            inputs.append(self.names.parse(el.value, el))
-        self._input_exprs = inputs
+        sources["initial"] = function_source("initial", (syms,), x0 or [0])
+        inputs = [self.names.parse(self.bg.element(k).value, self.bg.element(k))
+                  for k in self.input_names]
         self.time_varying_inputs = {u for u, v in zip(self.u, inputs) if v.has(T)}
-        self._u = sp.lambdify((T, syms), inputs or [0], "numpy")
+        sources["inputs"] = function_source("inputs", (T, syms), inputs or [0])
+        switches = []
+        for k, (w, ctrl) in enumerate(zip(self.spec.switches, self.controlled)):
+            if not ctrl:
+                continue
+            if w.kind == "pwm":
+                opts = {"frequency": w.option("frequency"), "duty": w.option("duty", 0.5),
+                        "phase": w.option("phase", 0.0)}
+            else:
+                opts = {f"{col}{i}": v for col in ("times", "states")
+                        for i, v in enumerate(w.option(col))}
+            fns = {}
+            for opt, value in opts.items():
+                fns[opt] = f"sw{k}_{opt}"
+                sources[fns[opt]] = function_source(fns[opt], (syms,), self._option(value, w))
+            switches.append({"name": w.name, "kind": w.kind, "options": fns,
+                             "source": [w.source.file, w.source.line],
+                             "n_rows": len(w.option("times", ()))})
+        meta = {"switch_names": list(self.switch_names), "controlled": list(self.controlled),
+                "state_names": list(self.state_names), "storage_names": list(self.storage_names),
+                "ledger": [list(e) for e in self.ledger], "parameters": list(self.table.names),
+                "n_inputs": len(self.u), "time_varying": bool(self.time_varying_inputs),
+                "derived": derived, "switches": switches}
+        return meta, sources
 
-    # -- runtime data ---------------------------------------------------------
+    # -- runtime data (see SwitchedRuntime) ----------------------------------------
     def parameter_vector(self, overrides=None):
         return self.table.vector(overrides)
 
     def inputs(self, t, p):
-        return np.asarray(self._u(t, p), dtype=float)[: len(self.u)]
+        return self.runtime.inputs(t, p)
 
     def initial_state(self, p):
-        x = np.asarray(self._x0(p), dtype=float)[: len(self.x)]
-        return np.concatenate([x, np.zeros(len(self.ledger))])
+        return self.runtime.initial_state(p)
 
     def schedule(self, p) -> Callable:
         """``schedule(t0, t1) -> (times, states)`` over the controlled switches."""
-        specs = [w for w, c in zip(self.spec.switches, self.controlled) if c]
-        parts = []
-        for w in specs:
-            if w.kind == "pwm":
-                f = self._num(w.option("frequency"), w)(p)
-                duty = self._num(w.option("duty", 0.5), w)(p)
-                phase = self._num(w.option("phase", 0.0), w)(p)
-                if not (f > 0 and 0.0 <= duty <= 1.0):
-                    raise ModelError(f"pwm needs frequency > 0 and 0 <= duty <= 1 "
-                                     f"(got {f:g}, {duty:g})", source=w.source, element=w.name)
-                parts.append(("pwm", 1.0 / f, duty, phase))
-            else:
-                times = [self._num(v, w)(p) for v in w.option("times")]
-                states = [bool(self._num(v, w)(p)) for v in w.option("states")]
-                parts.append(("table", np.asarray(times), np.asarray(states)))
-        return lambda t0, t1: _merge_schedules(parts, t0, t1)
+        return self.runtime.schedule(p)
 
     # -- modes ----------------------------------------------------------------
     def describe(self, key) -> str:
-        return "{" + ", ".join(f"{n}={'on' if v else 'off'}"
-                               for n, v in zip(self.switch_names, key)) + "}"
+        return self.runtime.describe(key)
 
     def mode(self, key) -> ModeFunctions:
-        key = tuple(bool(v) for v in key)
-        hit = self._modes.get(key)
-        if hit is None:
-            hit = self._modes[key] = self._derive(key)
-        return hit
+        return self.runtime.mode(key)
 
     @property
     def modes_derived(self) -> int:
-        return len(self._modes)
+        return self.runtime.modes_derived
 
-    def _derive(self, key) -> ModeFunctions:
-        t0 = time.perf_counter()
-        cached = self.cache.load(key)
-        if cached is None:
-            funcs, meta = self._symbolic(key)
-            self.cache.store(key, funcs, meta)
-        else:
-            funcs, meta = cached
-        return _assemble(key, funcs, meta, time.perf_counter() - t0, cached is not None)
+    @property
+    def _modes(self):
+        return self.runtime._modes
 
     def _symbolic(self, key):
-        """Derive one mode and lambdify everything the solver needs."""
+        """Derive one mode; the source of every numeric function the solver needs."""
         modemap = dict(zip(self.switch_names, key))
         try:
             causality = assign_causality(self.bg, modemap)
@@ -243,8 +218,8 @@ class SwitchedModel:
         def constant(e):
             return not (e.has(T) or e.has(*x) or (varying and e.has(*varying)))
 
-        def fn(a, expr, cse=True):
-            return sp.lambdify(a, expr, "numpy", cse=cse)
+        def fn(a, expr, cse=True):         # generated below, once all are known
+            return a, expr, cse
 
         f = sp.Matrix(rates + powers)
         Jx = f.jacobian(x) if n else sp.zeros(n + m, 0)
@@ -295,75 +270,4 @@ class SwitchedModel:
         meta["observed"] = names
         energy = sum((e for _, e, _ in eq.energy_functions.values()), sp.Integer(0))
         funcs["energy"] = fn((x, hidden), energy, cse=False)
-        return funcs, meta
-
-
-def _assemble(key, funcs, meta, seconds, from_cache) -> ModeFunctions:
-    """Wrap a mode's raw functions into the :class:`ModeFunctions` the driver uses."""
-    n, m = meta["n"], meta["m"]
-
-    def arrays(f):
-        return lambda uu, p: tuple(np.asarray(v, float) for v in f(uu, p))
-
-    affine = arrays(funcs["affine"]) if meta["affine"] else None
-    quadratic = None
-    if meta["quadratic"]:
-        q_f = funcs["quadratic"]
-
-        def quadratic(uu, p):
-            Q, L, c = q_f(uu, p)
-            return (np.asarray(Q, float).reshape(m, n, n), np.asarray(L, float).reshape(m, n),
-                    np.asarray(c, float).reshape(m))
-    guards = tuple((i, direction, funcs[f"guard{k}"],
-                    funcs.get(f"guard{k}_c") if aff else None,
-                    funcs.get(f"guard{k}_d") if aff else None, name)
-                   for k, (i, direction, name, aff) in enumerate(meta["guards"]))
-    reset = reset_affine = None
-    idx = meta["reset_idx"]
-    if idx is not None:
-        vals = funcs["reset"]
-
-        def reset(xx, uu, p, t=0.0):
-            out = np.array(xx, dtype=float, copy=True)
-            out[idx] = np.asarray(vals(t, out[:n], uu, p), dtype=float)
-            return out
-        if "reset_rows" in funcs:
-            rows, offs = funcs["reset_rows"], funcs["reset_offs"]
-
-            def reset_affine(uu, p):
-                R, r = np.eye(n), np.zeros(n)
-                R[idx] = np.asarray(rows(uu, p), dtype=float).reshape(len(idx), n)
-                r[idx] = np.asarray(offs(uu, p), dtype=float)
-                return R, r
-    return ModeFunctions(key, funcs["energy"], funcs["rhs"], funcs["jac"], affine, quadratic,
-                         guards, reset, reset_affine, funcs["observed"],
-                         tuple(meta["observed"]), seconds, from_cache)
-
-
-def _edges(part, t0, t1):
-    """Edge times of one controlled switch and the state from each edge on."""
-    if part[0] == "table":
-        _, times, states = part
-        return np.asarray(times, float), np.asarray(states, bool)
-    _, period, duty, phase = part
-    if duty in (0.0, 1.0):
-        return np.array([-np.inf]), np.array([duty == 1.0])
-    k = np.arange(math.floor((t0 - phase * period) / period) - 1,
-                  math.ceil((t1 - phase * period) / period) + 2, dtype=float)
-    on = (phase + k) * period
-    times = np.column_stack([on, on + duty * period]).ravel()
-    return times, np.tile([True, False], k.size)
-
-
-def _merge_schedules(parts, t0, t1):
-    """Union of the edges of every controlled switch, with the joint state from each on."""
-    if not parts:
-        return np.array([t0]), np.zeros((1, 0), bool)
-    per = [_edges(part, t0, t1) for part in parts]
-    edges = np.unique(np.concatenate([t for t, _ in per]))
-    times = np.concatenate([[t0], edges[(edges > t0) & (edges <= t1)]])
-    cols = []
-    for et, es in per:
-        i = np.searchsorted(et, times, side="right") - 1
-        cols.append(np.where(i >= 0, es[np.maximum(i, 0)], False))
-    return times, np.column_stack(cols)
+        return {name: function_source(name, *spec) for name, spec in funcs.items()}, meta
