@@ -3,7 +3,8 @@
 Public API
 ----------
 simulate_hybrid, HybridSystem, Mode, Guard, HybridResult
-    Switched systems: exact piecewise-affine engine (numba) or stiff
+    Switched systems: exact piecewise-affine engine (an ahead-of-time
+    compiled kernel, see :mod:`solvers._aot`, or numba's JIT) or stiff
     scipy engine, PWM schedules, guard crossings, consistent mode selection.
 integrate, ContinuousResult
     Plain continuous integration (Radau/BDF/LSODA with analytic Jacobian).
@@ -11,13 +12,21 @@ pwm_schedule
     Schedule callable for PWM-driven controlled switches.
 expm, propagate
     Numba matrix exponential; exact affine step with energy integrals.
+
+``import solvers`` does not import numba (nor scipy.integrate): ``expm`` and
+``propagate`` load it on first access, and the exact engine runs without it
+when its compiled kernel is available.
+
+Examples
+--------
+>>> import solvers
+>>> solvers.expm([[0.0, 1.0], [0.0, 0.0]]).tolist()
+[[1.0, 1.0], [0.0, 1.0]]
 """
 from . import _jitcache
 
 _jitcache.refresh()     # before any compiled kernel is loaded from the cache
 
-from ._linalg import expm  # noqa: E402
-from .affine import propagate  # noqa: E402
 from .continuous import integrate  # noqa: E402
 from .hybrid import Guard, HybridSystem, Mode, simulate_hybrid  # noqa: E402
 from .results import (ContinuousResult, EventLog, EventRecord, HybridResult,  # noqa: E402
@@ -28,3 +37,19 @@ from .selection import InconsistentModeError  # noqa: E402
 __all__ = ["simulate_hybrid", "HybridSystem", "Mode", "Guard", "HybridResult", "EventLog",
            "EventRecord", "ResetLog", "ResetRecord", "integrate", "ContinuousResult",
            "pwm_schedule", "expm", "propagate", "InconsistentModeError"]
+
+# public names that need numba: imported on first access (PEP 562)
+_LAZY = {"expm": "._linalg", "propagate": ".affine"}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        from importlib import import_module
+        value = getattr(import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

@@ -6,6 +6,7 @@ say, ``_kernel_scan.py`` the cached ``run`` would be stale. At import we
 hash every module the compiled code is built from and, when the hash
 changed, drop this package's numba cache files (``*.nbi``/``*.nbc`` in
 ``solvers/__pycache__``; a custom ``NUMBA_CACHE_DIR`` is left alone).
+The same hash names the ahead-of-time compiled kernel (:mod:`solvers._aot`).
 
 Examples
 --------
@@ -22,7 +23,7 @@ from pathlib import Path
 _HERE = Path(__file__).resolve().parent
 _SOURCES = ("_linalg.py", "affine.py", "_kern_layout.py", "_kern_math.py",
             "_kernel_select.py", "_kern_roots.py", "_kernel_scan.py", "_kern_step.py",
-            "_kernel.py")
+            "_kern_codes.py", "_kernel.py")
 
 
 def sources_digest():

@@ -36,12 +36,10 @@ from ._kernel_scan import cache_fill, cache_lookup, nsub_for, scan
 from ._kernel_select import (SEL_INCONSISTENT, SEL_NEED_MODE, SEL_NEED_RESET, apply_reset,
                              lookup_mode, lookup_reset, select)
 
-# pending kinds / event kinds
-P_NONE, P_INIT, P_SCHED, P_GUARD = 0, 1, 2, 3
-KIND_SCHEDULE, KIND_GUARD = 0, 1
-# return codes
-DONE, NEED_MODE, NEED_RESET, BUF_SAMPLES, BUF_EVENTS, BUF_RESETS = 0, 1, 2, 3, 4, 5
-ZENO, INCONSISTENT, MAX_EVENTS = -1, -2, -3
+# pending kinds / event kinds, return codes (numba-free module, re-exported here)
+from ._kern_codes import (BUF_EVENTS, BUF_RESETS, BUF_SAMPLES, DONE,  # noqa: F401
+                          INCONSISTENT, KIND_GUARD, KIND_SCHEDULE, MAX_EVENTS, NEED_MODE,
+                          NEED_RESET, P_GUARD, P_INIT, P_NONE, P_SCHED, ZENO)
 
 
 @njit(cache=True)

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import _kern_codes as K          # return codes: numba-free
 from . import _kern_layout as LY
-from . import _kernel as K
+from ._affine_forms import augment, quadratic_generator
+from ._aot import kernel_run            # compiled run (AOT module, or numba's JIT)
 from ._common import EngineOutput, ModeCache, NotAffineError, switches_text
-from .affine import augment, quadratic_generator
 from .selection import REL_GUARD_TOL, REL_STATE_TOL, time_resolution
 
 __all__ = ["run_exact"]
@@ -186,7 +187,7 @@ def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched
     while True:
         # every array is C-contiguous and alive through the call (the kernel takes
         # owner-less views of them)
-        code = K.run(tabs.F, tabs.I, *sched, *OT)
+        code = kernel_run()(tabs.F, tabs.I, *sched, *OT)
         F, I = tabs.F, tabs.I
         if code == K.DONE:
             break
