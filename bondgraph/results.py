@@ -85,7 +85,8 @@ class SimResult:
         w[:-1] += dt
         w[1:] += dt
         w /= 2.0 * (tt[-1] - tt[0])
-        return {k: float(np.dot(w, y[sel])) for k, y in self.signals.items()}
+        # einsum, not BLAS: a threaded BLAS dot stalls on a busy machine (8 ms vs 30 us)
+        return {k: float(np.einsum("i,i->", w, y[sel])) for k, y in self.signals.items()}
 
     def ledger_over(self, window) -> Ledger:
         """Energy ledger over a sub-window of the run."""
