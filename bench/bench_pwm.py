@@ -6,9 +6,11 @@ Everything is measured in this one run, on this machine:
 - the stiff engine (Radau per mode, same event logic), over a shorter span, scaled;
 - a baseline that restarts ``scipy.integrate.solve_ivp(Radau)`` at every PWM edge with
   terminal events for the diodes (the obvious scipy approach), shorter span, scaled;
-- ngspice on the same circuit for 0.1 s (Debian's ngspice, tests/reference/ngspice.py);
+- ngspice on the same circuit for 0.1 s (Debian's ngspice, tests/reference/ngspice.py), at the
+  reference harness's max step T/200 (the target's baseline) and, for transparency, at T/20;
 - agreement of the exact engine with a tight-tolerance Radau run (the baseline at rtol 1e-12);
-- the whole ``bg simulate`` command, cold (empty mode cache) and warm.
+- the whole ``bg simulate`` command, cold (empty mode cache) and warm (median of 3); the
+  exact engine's compiled kernel is built beforehand (``python -m solvers.build_kernel``).
 
 Usage: ``python bench/bench_pwm.py [--quick]``
 """
@@ -131,6 +133,14 @@ def main():
     t_ng = 0.02 if a.quick else 0.1
     per_s_ng = ng["wall_seconds"] / t_ng
     rows.append(("ngspice (trapezoidal, max step T/200)", t_ng, ng["wall_seconds"], per_s_ng))
+    # coarser: the largest max step whose window means still agree with the closed form to
+    # ~5e-6 (tests/reference/ngspice.py); reported for transparency, the target uses T/200
+    ng20 = run_braking(emf=p[sm.table.names.index("keq")] * p[sm.table.names.index("omega_k")],
+                       f_pwm=OVER["f_pwm"], duty=OVER["duty"],
+                       V_uc0=p[sm.table.names.index("V_uc0")], t_end=t_ng, probes=False,
+                       R_leak=p[sm.table.names.index("R_leak")], max_step=1.0 / OVER["f_pwm"] / 20)
+    rows.append(("ngspice (trapezoidal, max step T/20)", t_ng, ng20["wall_seconds"],
+                 ng20["wall_seconds"] / t_ng))
 
     # agreement: exact engine vs tight Radau over the short span
     short = simulate(spec, t_short, overrides=OVER, solver="exact", n_samples=None)
@@ -145,7 +155,11 @@ def main():
     cmd = [shutil.which("bg") or "bg", "simulate", MODEL, "--set", "f_pwm=25600",
            "--set", "duty=0.5", "--t-end", str(t_exact), "--json"]
     cold, _ = time_command(cmd, env)
-    warm, doc = time_command(cmd, env)
+    warms = []
+    for _ in range(3):
+        w, doc = time_command(cmd, env)
+        warms.append(w)
+    warm = float(np.median(warms))
     shutil.rmtree(env["BONDGRAPH_CACHE"], ignore_errors=True)
 
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
@@ -163,8 +177,11 @@ def main():
           f"(target >= 2,000x); vs ngspice: {per_s_ng / per_s_exact:,.0f}x (target >= 1,000x)")
     print(f"states vs tight Radau (rtol 1e-12) after {t_short} s: max relative difference "
           f"{rel.max():.2e} (target 1e-8)  [{', '.join(f'{s}={r:.1e}' for s, r in zip(sm.state_names, rel))}]")
-    print(f"bg simulate {t_exact} s: cold {cold:.2f} s (target < 3 s), warm {warm:.2f} s "
-          f"(target < 1 s); efficiency {doc['efficiency']['efficiency']:.4f}")
+    print(f"bg simulate {t_exact} s: cold {cold:.2f} s (empty mode cache; target < 3 s), warm "
+          f"{warm:.2f} s (median of {', '.join(f'{w:.2f}' for w in warms)}; target < 1 s); "
+          f"efficiency {doc['efficiency']['efficiency']:.4f}")
+    print("(both with the compiled kernel already built: python -m solvers.build_kernel, once "
+          "per machine)")
 
 
 if __name__ == "__main__":
