@@ -4,8 +4,9 @@ one float64 array ``F`` and one int64 array ``I``.
 Why: numba reference-counts every array handed to a function (atomically),
 and the per-interval work is only a few hundred flops, so passing a dozen
 arrays through a few calls per interval would cost more than the physics.
-With two arrays, viewed without an owner inside the kernel
-(:func:`solvers._kern_math.unmanaged`), the bookkeeping is gone.
+With two arrays, seen as raw pointers inside the kernel
+(:func:`solvers._kern_math.raw`: no owner, no negative-index fix-up), the
+bookkeeping is gone.
 
 ``I`` starts with fixed slots (state, parameters, dimensions, offsets);
 ``F`` with the float state. Then come work vectors and the tables:
@@ -15,19 +16,21 @@ With two arrays, viewed without an owner inside the kernel
   the fastest oscillation (+OOM), ``||M||_1`` (+ONM), ``||G||_1`` (+ONG), the
   power of two ``alpha`` the integrand rows of ``G`` are scaled by (+OAL: the
   ``E`` part of ``[w, E]`` propagated with this ``G`` is ``alpha E``),
-  ``||K||_1`` of its products' block (+ONK), then per guard ``j`` at
+  ``||K||_1`` of its products' block (+ONK), the number of nonzero rows of ``M``
+  (+ORK), then per guard ``j`` at
   ``+OGD + j*GS``: ``G0 = [c, d]``, ``G1 = G0 M``, ``G2 = G1 M``, ``|G0|``,
-  ``|G0||M|`` (n1 each) and a flag, 1 if the guard moves in the mode
-  (``G1 != 0``); ints at
+  ``|G0||M|`` (n1 each), a flag, 1 if the guard moves in the mode
+  (``G1 != 0``), and ``sum_{i<n} |c_i|``; ints at
   ``I[I_IMI] + mi * I[I_LI]``: ``[key, n_guards, dir_0, switch_0, ...]``.
 * cache slot ``(mi, s)``: floats at ``I[I_FCF] + (mi*S + s) * I[I_LC]`` --
   ``h``, ``expm(M h/nsub)`` (+CPS) and ``expm(M h)`` (+CPH) in increment form
   (``S`` then the row flags ``f``, ``exp @ y = f * y + S @ y``: see
   :func:`solvers._linalg.expm2_inc_nb`), ``expm(G h/nsub)`` (+CPG), energy rows
-  of ``expm(G h)`` (+CPE); ints at
+  of ``expm(G h)`` (+CPE, by column: ``[p * m + r]``); ints at
   ``I[I_ICI] + mi * (2 + S)``: ``[count, next, nsub_0, ...]``.
 * reset ``ri``: floats ``[R (N x N), r (N)]`` at ``I[I_FRF] + ri * (N*N + N)``,
-  ints ``[old key, new key, is_identity]`` at ``I[I_IRI] + 3 ri``.
+  ints ``[old key, new key, is_identity, k, rows...]`` at ``I[I_IRI] + ri * I[I_LRI]``
+  (``rows[:k]``: the rows of ``[R, r]`` that are not identity rows, ascending).
 
 Examples
 --------
@@ -63,7 +66,11 @@ I_IINFO, I_ICNT, I_IVIS, I_IBITS, I_IMI, I_ICI, I_IRI = range(77, 84)
 # holds the guard values of the mode's selection at the current state, PVK = number of
 # Taylor vectors at FPV (0: none; F_PVA is their sub-step start)
 I_OAL, I_FXS, I_FFL, I_FSG, I_FCMP, I_ONK, I_FPC, I_FRESH, I_FPV, I_PVK = range(84, 94)
-N_IHEAD = 94
+# mode-row offset of the number of nonzero rows of M (ORK, a bound on its rank)
+I_ORK = 94
+# length of a reset's int entry (LRI)
+I_LRI = 95
+N_IHEAD = 96
 N_POLY = 3 * 33         # 3 derivative orders x (KP + 1) terms, see solvers._kern_roots
 N_PVEC = 35             # Taylor vectors kept (KP + 3)
 # ---- fixed float slots ----
@@ -92,9 +99,9 @@ class Layout:
         self.om, self.og = 0, n1 * n1
         self.oom = self.og + nb * nb
         self.onm, self.ong, self.oal = self.oom + 1, self.oom + 2, self.oom + 3
-        self.onk = self.oom + 4
-        self.ogd = self.oom + 5
-        self.gs = 5 * n1 + 1
+        self.onk, self.ork = self.oom + 4, self.oom + 5
+        self.ogd = self.oom + 6
+        self.gs = 5 * n1 + 2
         self.lf = self.ogd + g * self.gs
         self.li = 2 + 2 * g
         # cache row
@@ -124,7 +131,8 @@ class Layout:
         self.imi = self.ibits + 64
         self.ici = self.imi + cap * self.li
         self.iri = self.ici + cap * self.lci
-        self.ni = self.iri + rcap * 3
+        self.lri = 4 + N
+        self.ni = self.iri + rcap * self.lri
         self.W = W
 
     def allocate(self):
@@ -138,6 +146,7 @@ class Layout:
         I[I_OAL], I[I_FXS], I[I_FFL], I[I_FSG], I[I_FCMP], I[I_ONK], I[I_FPC], I[I_FPV] = (
             self.oal, self.fxs, self.ffl, self.fsg, self.fcmp, self.onk, self.fpc, self.fpv)
         I[I_FMF], I[I_FCF], I[I_FRF] = self.fmf, self.fcf, self.frf
+        I[I_ORK], I[I_LRI] = self.ork, self.lri
         I[I_IINFO:I_IRI + 1] = (self.iinfo, self.icnt, self.ivis, self.ibits, self.imi,
                                 self.ici, self.iri)
         return F, I
@@ -156,7 +165,7 @@ class Layout:
         return F[self.frf:self.nf].reshape(self.rcap, self.N * self.N + self.N)
 
     def RI(self, I):
-        return I[self.iri:self.ni].reshape(self.rcap, 3)
+        return I[self.iri:self.ni].reshape(self.rcap, self.lri)
 
     def x(self, F, which):
         """State vector ``which`` in ("cur", "pend")."""

@@ -254,6 +254,30 @@ def _voidptr(typingctx, addr):
     return types.voidptr(addr), codegen
 
 
+@intrinsic
+def _data_ptr(typingctx, arr):
+    """``CPointer`` to the first element of an array (no owner, no index fix-up)."""
+    if not isinstance(arr, types.Array):
+        return None
+
+    def codegen(context, builder, sig, args):
+        return context.make_array(sig.args[0])(context, builder, args[0]).data
+    return types.CPointer(arr.dtype)(arr), codegen
+
+
+@njit(cache=True, inline="always")
+def raw(a):
+    """Raw pointer to the data of the C-contiguous array ``a``, indexed like ``a``.
+
+    Indexing a pointer is a plain load/store: no reference counting (as with
+    :func:`unmanaged`) and no wraparound of negative indices, which numba adds
+    to every array access with a signed index (4 instructions per load, most of
+    the hot loop's integer work). The kernel's offsets are never negative.
+    Slicing and ``shape`` are not available; the caller keeps ``a`` alive.
+    """
+    return _data_ptr(a)
+
+
 @njit(cache=True, inline="always")
 def unmanaged(a):
     """View of the C-contiguous 1-D array ``a`` without a reference-counted owner.

@@ -121,17 +121,21 @@ def crossing_poly(F, I, pc, K, a, b, sa, da, sb, db, thr, theta, gb, ya, tol_t):
         return -1.0
     lo = a
     slo = sa
-    if slo >= theta:
-        if da > 0.0:
+    if slo >= theta or da < 0.0:
+        if slo >= theta and da > 0.0:
             return a                  # already rising from theta: leaves now
-        # dips first: the crossing is after the minimum
+        # dips first: the crossing is after the minimum (also from just below theta:
+        # a start within rounding of theta must not end the root's bracket at a)
         dh = poly_at(F, pc, K, 1, hi - a)
-        if dh <= 0.0:
+        if dh > 0.0:
+            tm = rtsafe_poly(F, pc, K, 1, 1.0, a, a, hi, da, dh, 0.0, nd, tol_t)
+            sm = poly_at(F, pc, K, 0, tm - a)
+            if sm >= theta:
+                if slo >= theta:
+                    return tm
+            else:
+                lo = tm
+                slo = sm
+        elif slo >= theta:
             return a
-        tm = rtsafe_poly(F, pc, K, 1, 1.0, a, a, hi, da, dh, 0.0, nd, tol_t)
-        sm = poly_at(F, pc, K, 0, tm - a)
-        if sm >= theta:
-            return tm
-        lo = tm
-        slo = sm
     return rtsafe_poly(F, pc, K, 0, 1.0, a, lo, hi, slo - theta, shi - theta, theta, nv, tol_t)

@@ -30,11 +30,12 @@ def products(F, y, n1, w):
 
 
 @njit(cache=True, inline="always")
-def push_sample(SF, SI, I, t, F, z, N, mi):
+def push_sample(SF, ld, SI, I, t, F, z, N, mi):
+    """Sample ``k = I[I_NS]``: ``SF[:, k] = [t, F[z:z+N]]`` (row-major, ``ld`` columns)."""
     k = I[I_NS]
-    SF[0, k] = t
+    SF[k] = t
     for i in range(N):
-        SF[1 + i, k] = F[z + i]
+        SF[(1 + i) * ld + k] = F[z + i]
     SI[k] = mi
     I[I_NS] = k + 1
 
@@ -117,13 +118,16 @@ def advance_poly(F, I, K, tau, x, z):
 @njit(cache=True, inline="always")
 def step_cached(F, I, crow, x, z):
     """``F[z:]`` = ``[x, E]`` after the cached interval ``crow`` from ``F[x:]``
-    (``y0`` holds ``[x, 1]``): slow rows and energies as compensated increments."""
-    n, m, n1, nw = I[I_N], I[I_M], I[I_N1], I[I_NW]
-    y0, wv, cm = I[I_FY0], I[I_FWV], I[I_FCMP]
+    (``y0`` holds ``[x, 1]``): slow rows and energies as compensated increments.
+    ``z == x`` is allowed (each entry is read before it is written).
+
+    The energy rows are stored by product (``F[CPE + p m + r]``): the ``m``
+    sums advance together, each in the order of ``p`` (as a row-by-row dot).
+    """
+    n, m, n1 = I[I_N], I[I_M], I[I_N1]
+    y0, w1, cm = I[I_FY0], I[I_FW1], I[I_FCMP]
     a = crow + I[I_CPH]
     fl = a + n1 * n1
-    if m > 0:
-        products(F, y0, n1, wv)
     for i in range(n):
         s = 0.0
         for k in range(n1):
@@ -133,12 +137,20 @@ def step_cached(F, I, crow, x, z):
         else:
             F[z + i] = s
             F[cm + i] = 0.0
+    if m == 0:
+        return
     for r in range(m):
-        base = crow + I[I_CPE] + r * nw
-        s = 0.0
-        for p in range(nw):
-            s += F[base + p] * F[wv + p]
-        acc(F, cm, n + r, F[x + n + r], s, z + n + r)
+        F[w1 + r] = 0.0
+    e = crow + I[I_CPE]
+    for i in range(n1):
+        yi = F[y0 + i]
+        for j in range(i, n1):
+            wp = yi * F[y0 + j]             # the product p = (i, j) of vech(y y^T)
+            for r in range(m):
+                F[w1 + r] += F[e + r] * wp
+            e += m
+    for r in range(m):
+        acc(F, cm, n + r, F[x + n + r], F[w1 + r], z + n + r)
 
 
 @njit(cache=True, inline="always")

@@ -24,12 +24,12 @@ from numba import njit
 from ._kern_layout import (F_MAXSTEP, F_PVA, F_T, F_TEND, F_TPEND, F_ZWIN, I_CPG, I_CTRL,
                            I_FCMP, I_FINAL, I_FMF, I_FRESH, I_FS0, I_FULL, I_FW1, I_FW2, I_FWV,
                            I_FWV2, I_FX, I_FXC, I_FXP, I_FXQ, I_FY0, I_FZ, I_HITS, I_ICNT,
-                           I_IINFO, I_IMI, I_IRI, I_K, I_LF, I_LI, I_M, I_MAXEV, I_MODE, I_N,
+                           I_IINFO, I_IMI, I_IRI, I_K, I_LF, I_LI, I_LRI, I_M, I_MAXEV, I_MODE, I_N,
                            I_N1, I_NB, I_NE, I_NEED_A, I_NEED_B, I_NEED_C, I_NLOC, I_NR, I_NS,
                            I_NSTEPS, I_NSW, I_NW, I_OAL, I_OG, I_ONG, I_PEND, I_PEND_FORCED,
                            I_PEND_OLD, I_PEND_SW, I_PVK, I_RESETMODE, I_TEV, I_USETEV, I_ZCNT,
                            I_ZPOS)
-from ._kern_math import copyv, expmv, mv, unmanaged, unmanaged2
+from ._kern_math import copyv, expmv, mv, raw, unmanaged2
 from ._kern_step import (acc, advance, advance_poly, energy, noise, products, push_sample,
                          state_at, step_cached)
 from ._kernel_scan import cache_fill, cache_lookup, nsub_for, scan
@@ -49,14 +49,15 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
     Returns ``DONE``, a resumable request (``NEED_MODE``, ``NEED_RESET``,
     ``BUF_*``) or a failure (``ZENO``, ``INCONSISTENT``, ``MAX_EVENTS``).
     """
-    # owner-less views: no reference counting in the loop (see unmanaged)
-    F, I, sched_t, sched_b, t_eval = (unmanaged(F), unmanaged(I), unmanaged(sched_t),
-                                      unmanaged(sched_b), unmanaged(t_eval))
-    SF, SI, EF, EI = unmanaged2(SF), unmanaged(SI), unmanaged(EF), unmanaged2(EI)
-    RSF, RSI, ZF, ZI = unmanaged2(RSF), unmanaged2(RSI), unmanaged(ZF), unmanaged(ZI)
+    # sizes first, then raw pointers: no reference counting and no negative-index
+    # fix-up in the loop (see raw)
+    K, n_tev, nz = sched_t.shape[0], t_eval.shape[0], ZF.shape[0]
+    cap_s, cap_e, cap_r, ld_e = SF.shape[1], EF.shape[0], RSF.shape[0], EI.shape[1]
+    F, I, sched_t, sched_b, t_eval = raw(F), raw(I), raw(sched_t), raw(sched_b), raw(t_eval)
+    SF, SI, EF, EI = raw(SF), raw(SI), raw(EF), raw(EI)
+    RSF, RSI, ZF, ZI = unmanaged2(RSF), unmanaged2(RSI), raw(ZF), raw(ZI)
     n, m, n1, nw, nb = I[I_N], I[I_M], I[I_N1], I[I_NW], I[I_NB]
     N = n + m
-    K = sched_t.shape[0]
     t_end, max_step = F[F_TEND], F[F_MAXSTEP]
     ctrl_mask = I[I_CTRL]
     use_t_eval = I[I_USETEV] == 1
@@ -66,7 +67,7 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
     s0 = I[I_FS0]
     xq, xc, info = I[I_FXQ], I[I_FXC], I[I_IINFO]
     reset_mode, max_ev = I[I_RESETMODE], I[I_MAXEV]
-    nz, zwin = ZF.shape[0], F[F_ZWIN]
+    zwin = F[F_ZWIN]
     while True:
         pend = I[I_PEND]
         if pend != P_NONE:
@@ -89,35 +90,38 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
                 return INCONSISTENT
             new_key = I[info]
             new_mi = lookup_mode(I, new_key)
-            copyv(F, xp, xq, N)
             jumped = False
+            xn = xp                             # the state after the event
             if pend != P_INIT and new_key != old_key and reset_mode == 1:
                 ri = lookup_reset(I, old_key, new_key)
                 if ri < 0:
                     I[I_NEED_A] = old_key
                     I[I_NEED_B] = new_key
                     return NEED_RESET
-                if I[I[I_IRI] + 3 * ri + 2] == 0:
+                if I[I[I_IRI] + I[I_LRI] * ri + 2] == 0:
                     jumped = apply_reset(F, I, ri, xp, xq)   # a no-op jump is not recorded
+                    if jumped:
+                        xn = xq
             # room for everything this commit writes
             n_smp = 0 if use_t_eval else (1 if pend == P_INIT else 2)
-            if I[I_NS] + n_smp > SF.shape[1]:
+            if I[I_NS] + n_smp > cap_s:
                 I[I_NEED_C] = n_smp
                 return BUF_SAMPLES
-            if pend != P_INIT and I[I_NE] + 1 > EF.shape[0]:
+            if pend != P_INIT and I[I_NE] + 1 > cap_e:
                 return BUF_EVENTS
-            if jumped and I[I_NR] + 1 > RSF.shape[0]:
+            if jumped and I[I_NR] + 1 > cap_r:
                 return BUF_RESETS
             t = F[F_TPEND]
             if n_smp == 2:
-                push_sample(SF, SI, I, t, F, xp, N, old_mi)
+                push_sample(SF, cap_s, SI, I, t, F, xp, N, old_mi)
             if n_smp > 0:
-                push_sample(SF, SI, I, t, F, xq, N, new_mi)
-            cm = I[I_FCMP]
-            for i in range(N):
-                if F[xq + i] != F[xp + i]:
-                    F[cm + i] = 0.0            # a jump: the old low part is void
-            copyv(F, xq, x, N)
+                push_sample(SF, cap_s, SI, I, t, F, xn, N, new_mi)
+            if jumped:
+                cm = I[I_FCMP]
+                for i in range(N):
+                    if F[xq + i] != F[xp + i]:
+                        F[cm + i] = 0.0        # a jump: the old low part is void
+            copyv(F, xn, x, N)
             F[F_T] = t
             I[I_MODE] = new_mi
             I[I_PEND] = P_NONE
@@ -127,10 +131,10 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
                 continue
             k = I[I_NE]
             EF[k] = t
-            EI[0, k] = I[I_PEND_SW]
-            EI[1, k] = KIND_GUARD if pend == P_GUARD else KIND_SCHEDULE
-            EI[2, k] = old_mi
-            EI[3, k] = new_mi
+            EI[k] = I[I_PEND_SW]
+            EI[ld_e + k] = KIND_GUARD if pend == P_GUARD else KIND_SCHEDULE
+            EI[2 * ld_e + k] = old_mi
+            EI[3 * ld_e + k] = new_mi
             I[I_NE] = k + 1
             if pend == P_GUARD:
                 I[I_NLOC] += 1
@@ -166,19 +170,19 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
         if t >= t_end:
             if use_t_eval:
                 need = 0
-                while I[I_TEV] + need < t_eval.shape[0] and t_eval[I[I_TEV] + need] <= t_end:
+                while I[I_TEV] + need < n_tev and t_eval[I[I_TEV] + need] <= t_end:
                     need += 1
-                if I[I_NS] + need > SF.shape[1]:
+                if I[I_NS] + need > cap_s:
                     I[I_NEED_C] = need
                     return BUF_SAMPLES
                 for _ in range(need):        # points at t_end after an event there
-                    push_sample(SF, SI, I, t_eval[I[I_TEV]], F, x, N, mi)
+                    push_sample(SF, cap_s, SI, I, t_eval[I[I_TEV]], F, x, N, mi)
                     I[I_TEV] += 1
             elif I[I_FINAL] == 0:
-                if I[I_NS] + 1 > SF.shape[1]:
+                if I[I_NS] + 1 > cap_s:
                     I[I_NEED_C] = 1
                     return BUF_SAMPLES
-                push_sample(SF, SI, I, t, F, x, N, mi)
+                push_sample(SF, cap_s, SI, I, t, F, x, N, mi)
             I[I_FINAL] = 1
             return DONE
         # --- next interval [t, t_next] ---
@@ -194,9 +198,9 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
         h = t_next - t
         if use_t_eval:
             need = 0
-            while I[I_TEV] + need < t_eval.shape[0] and t_eval[I[I_TEV] + need] <= t_next:
+            while I[I_TEV] + need < n_tev and t_eval[I[I_TEV] + need] <= t_next:
                 need += 1
-            if I[I_NS] + need > SF.shape[1]:
+            if I[I_NS] + need > cap_s:
                 I[I_NEED_C] = need
                 return BUF_SAMPLES
         copyv(F, x, y0, n)
@@ -224,12 +228,12 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
             # dense output: t_eval points in [t, t_stop) (t_end too at the end)
             t_stop = t_ev if j >= 0 else t_next
             kq = I[I_TEV]
-            while kq < t_eval.shape[0]:
+            while kq < n_tev:
                 te = t_eval[kq]
                 if te > t_stop or (te == t_stop and not (j < 0 and is_last)):
                     break
                 state_at(F, I, mi, x, max(te - t, 0.0), s0)
-                push_sample(SF, SI, I, te, F, s0, N, mi)
+                push_sample(SF, cap_s, SI, I, te, F, s0, N, mi)
                 kq += 1
             I[I_TEV] = kq
             copyv(F, x, y0, n)               # state_at reused y0
@@ -268,12 +272,12 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
         # no crossing: step to the interval end
         if h > 0.0:
             if crow >= 0:
-                step_cached(F, I, crow, x, z)
+                step_cached(F, I, crow, x, x)   # in place
             else:
                 advance(F, I, mi, h, x, z)
                 if m > 0:
                     energy(F, I, mi, x, h, z, True)
-            copyv(F, z, x, N)
+                copyv(F, z, x, N)
         F[F_T] = t_next
         I[I_FULL] = 1
         if is_edge:

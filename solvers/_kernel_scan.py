@@ -17,13 +17,14 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from ._kern_layout import (F_DT, F_PVA, F_REL, I_CPE, I_CPG, I_CPH, I_CPS, I_FCF, I_FDA, I_FFL,
                            I_FMF, I_FPC, I_FPV, I_FRESH, I_FSA, I_FSG, I_FTH, I_FW1, I_FW2,
                            I_FY0, I_FYA, I_FYB, I_FYBUF, I_GS, I_ICI, I_ICNT, I_IMI, I_LC,
                            I_LCI, I_LF, I_LI, I_M, I_N, I_N1, I_NB, I_NEXPM, I_NSUBMIN, I_NW,
-                           I_OAL, I_OG, I_OGD, I_OM, I_ONM, I_OOM, I_PVK, I_S)
+                           I_OAL, I_OG, I_OGD, I_OM, I_ONM, I_OOM, I_ORK, I_PVK, I_S)
 from ._kern_math import copyv, expmv, mvinc, newton_or_bisect, rdot
 from ._kern_roots import THETA_POLY, crossing_poly, guard_poly, taylor_vectors
 from ._linalg import expm2_inc_nb, expm2_nb, expm_nb
@@ -36,14 +37,23 @@ MAX_SUB = 1024
 def nsub_for(F, I, mi, h):
     """Sub-steps for scanning ``h`` in mode ``mi``.
 
-    With at most 2 dynamic states and a real spectrum a guard is an
-    exponential polynomial whose derivative has at most one real zero, so
-    one sub-step with the end-derivative test finds every crossing (also a
-    double one). Otherwise ``NSUBMIN``, doubled until each sub-step covers
-    at most a quarter period of the fastest oscillation.
+    One sub-step when ``M`` has at most 2 nonzero rows and a real spectrum.
+    Then ``s'(tau) = d G0 exp(M tau) (M y0)`` with ``M y0`` in ``range(M)``,
+    an invariant subspace of dimension ``r = rank(M) <= 2`` (a state whose
+    row of ``A`` and entry of ``b`` are zero is a constant of the mode and
+    adds nothing). With real exponents ``s'`` is then ``a e^(l1 t)``,
+    ``a e^(l1 t) + b e^(l2 t)`` or ``(a + b t) e^(l1 t)``: each has at most one
+    real zero unless it vanishes identically (``e^((l1 - l2) t) = -b/a`` is
+    monotone). So ``s`` is monotone or has one extremum, and the end value
+    with the end-derivative test finds every crossing (also a double one).
+    This covers any ``n`` with at most 2 states that move (the ``n + 1 <= 3``
+    case, or a flywheel whose speed is imposed beside an RL-C pair).
+    Otherwise ``NSUBMIN``, doubled until each sub-step covers at most a
+    quarter period of the fastest oscillation.
     """
-    om = F[I[I_FMF] + mi * I[I_LF] + I[I_OOM]]
-    if om == 0.0 and I[I_N1] <= 3:
+    mb = I[I_FMF] + mi * I[I_LF]
+    om = F[mb + I[I_OOM]]
+    if om == 0.0 and F[mb + I[I_ORK]] <= 2.0:
         return 1
     nsub = I[I_NSUBMIN]
     need = h * om / (0.5 * math.pi)
@@ -71,7 +81,7 @@ def cache_fill(F, I, mi, h, nsub):
 
     The row holds ``h``, ``expm(M h/nsub)`` (+CPS), ``expm(M h)`` (+CPH),
     ``expm(G h/nsub)`` (+CPG, with the stored, alpha-scaled ``G``) and the
-    energy rows of ``expm(G h)`` (+CPE, unscaled); slots are reused
+    energy rows of ``expm(G h)`` (+CPE, unscaled, stored by column); slots are reused
     round-robin. Pade exponentials (allocating), once per (mode, interval
     length); ``expm(. h)`` is not the ``nsub``-th power of ``expm(. h/nsub)``
     by plain squaring (that amplifies the rounding of slow modes).
@@ -86,7 +96,9 @@ def cache_fill(F, I, mi, h, nsub):
     lq = 0
     while (1 << lq) < nsub:
         lq += 1
-    A = F[mb + I[I_OM]:mb + I[I_OM] + n1 * n1].copy().reshape((n1, n1))
+    A = np.empty((n1, n1))
+    for i in range(n1 * n1):
+        A[i // n1, i % n1] = F[mb + I[I_OM] + i]
     if (1 << lq) == nsub:                      # one Pade approximant for both
         Sa, fa, Sb, fb = expm2_inc_nb(A, h / nsub, lq)
     else:
@@ -100,7 +112,9 @@ def cache_fill(F, I, mi, h, nsub):
             F[crow + I[I_CPS] + i * n1 + k] = Sa[i, k]
             F[crow + I[I_CPH] + i * n1 + k] = Sb[i, k]
     if m > 0:
-        G = F[mb + I[I_OG]:mb + I[I_OG] + nb * nb].copy().reshape((nb, nb))
+        G = np.empty((nb, nb))
+        for i in range(nb * nb):
+            G[i // nb, i % nb] = F[mb + I[I_OG] + i]
         if (1 << lq) == nsub:
             P, Q = expm2_nb(G, h / nsub, lq)
         else:
@@ -111,7 +125,7 @@ def cache_fill(F, I, mi, h, nsub):
                 F[crow + I[I_CPG] + i * nb + k] = P[i, k]
         for r in range(m):
             for p in range(nw):
-                F[crow + I[I_CPE] + r * nw + p] = Q[nw + r, p] / alpha
+                F[crow + I[I_CPE] + p * m + r] = Q[nw + r, p] / alpha
     I[ci + 2 + s] = nsub
     I[ci + 1] = (s + 1) % S
     if I[ci] < S:
@@ -171,21 +185,25 @@ def _crossing_in(F, I, ma, nrm, a, b, sa, da, sb, db, thr, theta, gb, d, tol_t):
         return -1.0
     lo = a
     slo = sa
-    if slo >= theta:
-        if da > 0.0:
+    if slo >= theta or da < 0.0:
+        if slo >= theta and da > 0.0:
             return a                  # already rising from theta: leaves now
-        # dips first: the crossing is after the minimum
+        # dips first: the crossing is after the minimum (also from just below theta:
+        # a start within rounding of theta must not end the root's bracket at a)
         expmv(F, ma, n1, nrm, hi - a, ya, ybuf, I[I_FW1], I[I_FW2])
         dh = d * rdot(F, gb + n1, ybuf, n1)
-        if dh <= 0.0:
+        if dh > 0.0:
+            tm = rtsafe(F, I, ma, nrm, ya, a, a, hi, da, dh, gb + n1, gb + 2 * n1, gb + 4 * n1,
+                        d, 0.0, tol_t)
+            sm = d * rdot(F, gb, ybuf, n1)
+            if sm >= theta:
+                if slo >= theta:
+                    return tm
+            else:
+                lo = tm
+                slo = sm
+        elif slo >= theta:
             return a
-        tm = rtsafe(F, I, ma, nrm, ya, a, a, hi, da, dh, gb + n1, gb + 2 * n1, gb + 4 * n1, d,
-                    0.0, tol_t)
-        sm = d * rdot(F, gb, ybuf, n1)
-        if sm >= theta:
-            return tm
-        lo = tm
-        slo = sm
     return rtsafe(F, I, ma, nrm, ya, a, lo, hi, slo - theta, shi - theta, gb, gb + n1,
                   gb + 3 * n1, d, theta, tol_t)
 
@@ -257,11 +275,13 @@ def scan(F, I, mi, h, tabs, crow, nsub):
             d = float(I[irow + 2 + 2 * j])
             sb = d * rdot(F, gb, yb, n1)
             db = d * rdot(F, gb + n1, yb, n1)
+            rises = F[da + j] > 0.0 and db < 0.0
             tol = 0.0
-            for i in range(n1):
-                tol += F[gb + 3 * n1 + i] * max(abs(F[ya + i]), abs(F[yb + i]))
-            tol = rel * tol + F[fl + j]
-            if sb > F[th + j] + tol or (F[da + j] > 0.0 and db < 0.0):
+            if sb > F[th + j] or rises:         # else sb > th + tol fails for any tol >= 0
+                for i in range(n1):
+                    tol += F[gb + 3 * n1 + i] * max(abs(F[ya + i]), abs(F[yb + i]))
+                tol = rel * tol + F[fl + j]
+            if sb > F[th + j] + tol or rises:
                 x = nrm * (b - a)
                 if x <= THETA_POLY:             # Newton on the Taylor polynomial
                     if I[I_PVK] == 0 or F[F_PVA] != a:

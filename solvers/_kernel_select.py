@@ -10,9 +10,8 @@ from __future__ import annotations
 from numba import njit
 
 from ._kern_layout import (F_DT, F_REL, I_AUTO, I_FDA, I_FFL, I_FMF, I_FRF, I_FSA, I_FSG,
-                           I_GS, I_IBITS,
-                           I_IINFO, I_IMI, I_IRI, I_IVIS, I_LF, I_LI, I_M, I_N, I_N1, I_NMODES,
-                           I_NRES, I_OGD)
+                           I_GS, I_IBITS, I_IINFO, I_IMI, I_IRI, I_IVIS, I_LF, I_LI, I_LRI,
+                           I_M, I_N, I_N1, I_NMODES, I_NRES, I_OGD)
 
 SEL_OK, SEL_NEED_MODE, SEL_NEED_RESET, SEL_INCONSISTENT = 0, 1, 2, 3
 MAX_COMBO_BITS = 12
@@ -31,9 +30,9 @@ def lookup_mode(I, key):
 @njit(cache=True, inline="always")
 def lookup_reset(I, old, new):
     """Index of the reset map ``old -> new``, -1 if unknown."""
-    base = I[I_IRI]
+    base, lri = I[I_IRI], I[I_LRI]
     for i in range(I[I_NRES]):
-        if I[base + 3 * i] == old and I[base + 3 * i + 1] == new:
+        if I[base + lri * i] == old and I[base + lri * i + 1] == new:
             return i
     return -1
 
@@ -57,46 +56,64 @@ def violators(F, I, mi, x):
     state noise at ``F[I_FSG:]`` (set at the event by the kernel). Leaves
     ``s``, ``ds/dt`` and the noise floor of each guard in ``F[I_FSA:]``,
     ``F[I_FDA:]``, ``F[I_FFL:]`` (the scan of the selected mode starts from them).
+    The magnitude sums of ``tol`` are skipped for a guard clearly below ``-tol``
+    (bounded with ``sum |c_i| max |x_i|``, see the code): the same decision.
     """
     n, n1, gs = I[I_N], I[I_N1], I[I_GS]
     rel, dt = F[F_REL], F[F_DT]
     sg, sa, da, fo = I[I_FSG], I[I_FSA], I[I_FDA], I[I_FFL]
     row = I[I_FMF] + mi * I[I_LF] + I[I_OGD]
     irow = I[I_IMI] + mi * I[I_LI]
+    ng = I[irow + 1]
+    xmax = 0.0
+    for i in range(n):
+        xmax = max(xmax, abs(F[x + i]))
     mask = 0
-    for j in range(I[irow + 1]):
+    for j in range(ng):
         b = row + j * gs
         d = float(I[irow + 2 + 2 * j])
         s = F[b + n]
-        tol = F[b + 3 * n1 + n]
         fl = 0.0
         sd = F[b + n1 + n]
-        tol_d = F[b + 4 * n1 + n]
         for i in range(n):
             s += F[b + i] * F[x + i]
-            tol += F[b + 3 * n1 + i] * abs(F[x + i])
             fl += F[b + 3 * n1 + i] * F[sg + i]
             sd += F[b + n1 + i] * F[x + i]
-            tol_d += F[b + 4 * n1 + i] * abs(F[x + i])
         s *= d
         sd *= d
         F[sa + j] = s
         F[da + j] = sd
         F[fo + j] = fl
-        tol = rel * tol + fl + dt * abs(sd)
-        bit = 1 << I[irow + 3 + 2 * j]
+        # sum |c_i||x_i| <= (sum |c_i|) max |x_i|: twice that bounds the rounding too
+        if s < -(2.0 * rel * (F[b + 3 * n1 + n] + F[b + 5 * n1 + 1] * xmax) + fl
+                 + dt * abs(sd)):
+            continue                            # below -tol: not violated
+        ta = F[b + 3 * n1 + n]
+        tol_d = F[b + 4 * n1 + n]
+        for i in range(n):
+            ta += F[b + 3 * n1 + i] * abs(F[x + i])
+            tol_d += F[b + 4 * n1 + i] * abs(F[x + i])
+        tol = rel * ta + fl + dt * abs(sd)
         if s > tol or (s >= -tol and sd > rel * tol_d):
-            mask |= bit
+            mask |= 1 << I[irow + 3 + 2 * j]
     return mask
 
 
 @njit(cache=True, inline="always")
 def apply_reset(F, I, ri, x, out):
-    """``F[out:] = R F[x:] + r`` of reset ``ri``; True if the state changed."""
+    """``F[out:] = R F[x:] + r`` of reset ``ri``; True if the state changed.
+
+    Only the rows listed in the reset's int entry are computed; the others
+    are ``x_i -> x_i`` (what the dense product gives for a finite state).
+    """
     N = I[I_N] + I[I_M]
     base = I[I_FRF] + ri * (N * N + N)
-    changed = False
+    rb = I[I_IRI] + ri * I[I_LRI]
     for i in range(N):
+        F[out + i] = F[x + i]
+    changed = False
+    for q in range(I[rb + 3]):
+        i = I[rb + 4 + q]
         s = F[base + N * N + i]
         for k in range(N):
             s += F[base + i * N + k] * F[x + k]
@@ -147,7 +164,7 @@ def select(F, I, old_key, forced, x, xc, two_phase):
                     I[info] = old_key
                     I[info + 1] = key
                     return SEL_NEED_RESET
-                if I[I[I_IRI] + 3 * ri + 2] == 0:
+                if I[I[I_IRI] + I[I_LRI] * ri + 2] == 0:
                     apply_reset(F, I, ri, x, xc)
                     xs = xc
             v = violators(F, I, mi, xs)

@@ -43,10 +43,10 @@ def _integrand_scale(G, nw):
 class _Tables:
     """Packed ``F``/``I`` arrays; re-laid (tables copied, cache dropped) on growth."""
 
-    def __init__(self, n, m):
+    def __init__(self, n, m, gmax=2):
         self.n, self.m, self.N = n, m, n + m
         self.rows, self.masks, self.resets = [], [], []
-        self.lay = LY.Layout(n, m, gmax=2, cap=8, rcap=8)
+        self.lay = LY.Layout(n, m, gmax=max(gmax, 1), cap=8, rcap=8)
         self.F, self.I = self.lay.allocate()
 
     @property
@@ -88,28 +88,42 @@ class _Tables:
         row[L.ong] = np.abs(Gs).sum(axis=0).max()
         row[L.oal] = alpha
         row[L.onk] = np.abs(G[:nw, :nw]).sum(axis=0).max() if nw else 0.0
+        row[L.ork] = float(np.count_nonzero(np.any(M != 0.0, axis=1)))   # >= rank(M)
         mi = L.MI(self.I)[i]
         mi[:] = 0
         mi[0], mi[1] = mask, len(guards)
-        for j, g in enumerate(guards):
-            g0 = np.append(np.asarray(g.c, dtype=float).reshape(n), float(g.d))
-            b = L.ogd + j * L.gs
-            row[b:b + n1] = g0
-            row[b + n1:b + 2 * n1] = g0 @ M
-            row[b + 2 * n1:b + 3 * n1] = g0 @ M @ M
-            row[b + 3 * n1:b + 4 * n1] = np.abs(g0)
-            row[b + 4 * n1:b + 5 * n1] = np.abs(g0) @ np.abs(M)
-            row[b + 5 * n1] = float(np.any(g0 @ M != 0.0))     # moves in this mode
-            mi[2 + 2 * j], mi[3 + 2 * j] = g.direction, g.switch
+        ng = len(guards)
+        if ng:
+            G0 = np.empty((ng, n1))
+            for j, g in enumerate(guards):
+                G0[j, :n] = np.asarray(g.c, dtype=float).reshape(n)
+                G0[j, n] = float(g.d)
+            blk = np.empty((ng, L.gs))
+            blk[:, :n1] = G0
+            blk[:, n1:2 * n1] = G1 = G0 @ M
+            blk[:, 2 * n1:3 * n1] = G1 @ M
+            blk[:, 3 * n1:4 * n1] = np.abs(G0)
+            blk[:, 4 * n1:5 * n1] = np.abs(G0) @ np.abs(M)
+            blk[:, 5 * n1] = np.any(G1 != 0.0, axis=1)         # moves in this mode
+            blk[:, 5 * n1 + 1] = np.abs(G0[:, :n]).sum(axis=1)
+            row[L.ogd:L.ogd + ng * L.gs] = blk.ravel()
+            mi[2:2 + 2 * ng:2] = [g.direction for g in guards]
+            mi[3:3 + 2 * ng:2] = [g.switch for g in guards]
         L.CI(self.I)[i] = 0
 
     def _write_reset(self, i, old, new, res):
         N = self.N
-        self.lay.RI(self.I)[i] = (old, new, 1 if res is None else 0)
+        ri = self.lay.RI(self.I)[i]
+        ri[:] = 0
+        ri[:3] = (old, new, 1 if res is None else 0)
         if res is not None:
             rf = self.lay.RF(self.F)[i]
             rf[:N * N] = res[0].ravel()
             rf[N * N:] = res[1]
+            # the kernel computes only the rows that are not x_i -> x_i
+            rows = np.flatnonzero(np.any(res[0] != np.eye(N), axis=1) | (res[1] != 0.0))
+            ri[3] = rows.size
+            ri[4:4 + rows.size] = rows
         self.I[LY.I_NRES] = i + 1
 
     def add_mode(self, mask, mode):
@@ -163,11 +177,14 @@ def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched
     or reset is not affine (the caller may fall back to the stiff engine)."""
     n, N = cache.n, cache.N
     m = N - n
-    tabs = _Tables(n, m)
+    tabs = _Tables(n, m, gmax=bin(cache.auto_mask).count("1"))   # a guard per diode, usually
     use_t_eval = t_eval is not None
     te = np.ascontiguousarray(t_eval if use_t_eval else np.zeros(0), dtype=float)
-    n_guess = 2 * sched_t.size + 16             # np.empty: untouched room costs nothing
-    OT = _outputs(N, (te.size + 8) if use_t_eval else 2 * n_guess, n_guess, 16, zeno_events)
+    # events: the edges plus some located crossings (more: the buffers grow). Sized
+    # close to the need: a sample record is a column of SF, so unused room in every
+    # row would be touched (huge pages, zeroed by the OS) between the used parts
+    n_guess = sched_t.size + sched_t.size // 16 + 16
+    OT = _outputs(N, (te.size + 8) if use_t_eval else 2 * n_guess + 8, n_guess, 16, zeno_events)
     F, I = tabs.F, tabs.I
     F[LY.F_T] = F[LY.F_TPEND] = t0
     F[LY.F_TEND], F[LY.F_MAXSTEP], F[LY.F_REL], F[LY.F_ATOL], F[LY.F_ZWIN] = (
