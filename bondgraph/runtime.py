@@ -267,6 +267,13 @@ def _merge_schedules(parts, t0, t1):
     if not parts:
         return np.array([t0]), np.zeros((1, 0), bool)
     per = [_edges(part, t0, t1) for part in parts]
+    if len(parts) == 1 and parts[0][0] == "pwm":    # one PWM: edges already sorted, unique
+        et, es = per[0]
+        inside = (et > t0) & (et <= t1)
+        i0 = int(np.searchsorted(et, t0, side="right")) - 1
+        first = bool(es[i0]) if i0 >= 0 else False
+        return (np.concatenate([[t0], et[inside]]),
+                np.concatenate([[first], es[inside]]).reshape(-1, 1))
     edges = np.unique(np.concatenate([t for t, _ in per]))
     times = np.concatenate([[t0], edges[(edges > t0) & (edges <= t1)]])
     cols = []

@@ -111,3 +111,22 @@ def test_corrupt_cache_is_rederived_not_trusted(tmp_path):
     a, b = json.loads(first.stdout), json.loads(proc.stdout)
     assert b["efficiency"]["efficiency"] == pytest.approx(a["efficiency"]["efficiency"],
                                                           rel=1e-12)
+
+
+@pytest.mark.parametrize("duty, phase, t0, t1", [(0.5, 0.0, 0.0, 1.0), (0.3, 0.25, 2.5e-4, 0.0123),
+                                                  (0.3, 0.25, 3e-4, 3.1e-4), (1.0, 0.0, 0.0, 0.01),
+                                                  (0.0, 0.0, 0.0, 0.01)])
+def test_pwm_schedule_is_the_closed_form_edge_list(duty, phase, t0, t1):
+    from bondgraph.runtime import _merge_schedules
+    T = 1e-3 if t1 < 0.5 else 1.0 / 25600
+    times, states = _merge_schedules([("pwm", T, duty, phase)], t0, t1)
+    if duty in (0.0, 1.0):
+        assert times.tolist() == [t0] and states[:, 0].tolist() == [duty == 1.0]
+        return
+    ks = np.arange(-2, int(t1 / T) + 3)
+    on, off = (ks + phase) * T, (ks + phase + duty) * T
+    edges = sorted([(t, True) for t in on if t0 < t <= t1] + [(t, False) for t in off
+                                                                if t0 < t <= t1])
+    start = any(a <= t0 < b for a, b in zip(on, off))
+    np.testing.assert_allclose(times, [t0] + [t for t, _ in edges], rtol=0, atol=1e-15)
+    assert states[:, 0].tolist() == [start] + [s for _, s in edges]
