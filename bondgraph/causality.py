@@ -33,7 +33,7 @@ from .elements import Role
 from .errors import CausalityConflict, DerivationError
 from .graph import BondGraph
 
-__all__ = ["StorageCausality", "Causality", "assign_causality"]
+__all__ = ["StorageCausality", "Causality", "assign_causality", "source_fixed_storages"]
 
 
 class StorageCausality(Enum):
@@ -248,3 +248,63 @@ def _either(s, fixed, bond, element, why):
         s.attempt(bond, element, why, element)
     except _Conflict:
         fixed(bond, s.other(bond, element), why, element)
+
+
+def source_fixed_storages(bg: BondGraph) -> tuple[str, ...]:
+    """Storages in derivative causality in *every* mode, slaved to a source.
+
+    Only the sources' own causality is propagated, and only as a common
+    variable (the effort of a 0-junction, the flow of a 1-junction, through
+    two-ports), never through a switched junction. A storage reached this way
+    has the same constraint in every switch mode (its state is a function of
+    the source and of the two-port moduli), so a switched model need not carry
+    it as a state.
+
+    Examples
+    --------
+    >>> from bondgraph.model import Model
+    >>> from bondgraph.graph import build_graph
+    >>> m = Model("drive"); m.parameters(w=1.0, J=1.0, b=1.0, k=1.0, L=1.0)
+    >>> _ = m.Sf("w", "w"); _ = m.junction1("shaft"); _ = m.I("J", "J"); _ = m.R("b", "b")
+    >>> _ = m.GY("k", "k"); _ = m.junction1("coil"); _ = m.I("L", "L")
+    >>> m.bonds("w -> shaft", "shaft -> J", "shaft -> b", "shaft -> k", "k -> coil",
+    ...         "coil -> L")
+    >>> source_fixed_storages(build_graph(m.spec()))
+    ('J',)
+    """
+    s = _Scap(bg, {})
+    queue = []
+    for e in bg.spec.elements:
+        if bg.etype(e.name).role is Role.SOURCE:
+            (b, _), = bg.bonds_of(e.name)
+            recv = e.name if e.type == "Sf" else s.other(b, e.name)
+            s.eff[b] = recv
+            queue.extend(bg.bond_ends(b))
+    while queue:
+        name = queue.pop()
+        el = bg.element(name)
+        et = bg.etype(name)
+        bonds = [b for b, _ in bg.bonds_of(name)]
+        known = {b: s.eff[b] for b in bonds if s.eff[b] is not None}
+        free = [b for b in bonds if s.eff[b] is None]
+        if et.role is Role.JUNCTION and el.switch is None:
+            inward = el.type == "0"
+            chosen = [b for b, r in known.items() if (r == name) == inward]
+            if len(chosen) != 1:
+                continue                  # no common variable imposed (or a conflict)
+            for b in free:
+                s.eff[b] = s.other(b, name) if inward else name
+                queue.extend(bg.bond_ends(b))
+        elif et.role is Role.TWO_PORT and len(known) == 1 and free:
+            (b0, r0), = known.items()
+            recv_into = (r0 != name) if el.type in ("TF", "MTF") else (r0 == name)
+            s.eff[free[0]] = name if recv_into else s.other(free[0], name)
+            queue.extend(bg.bond_ends(free[0]))
+    out = []
+    for e in bg.spec.elements:
+        if bg.etype(e.name).role is Role.STORAGE:
+            (b, _), = bg.bonds_of(e.name)
+            integral_recv = e.name if e.type == "I" else s.other(b, e.name)
+            if s.eff[b] is not None and s.eff[b] != integral_recv:
+                out.append(e.name)
+    return tuple(out)

@@ -11,7 +11,9 @@ compiler turns each mode into the data the hybrid solver needs:
   switch forces to zero) is slaved to its constraint there, and entering
   the mode resets it to that constraint. The energy this jump removes is
   booked in the ledger under ``jumps`` and reported to the user, never
-  dropped;
+  dropped. A storage slaved to a source in *every* mode (an inertia at an
+  imposed speed; see :func:`~bondgraph.causality.source_fixed_storages`) is
+  not carried at all: its energy is observed from its constraint;
 - ``(A, b)`` and the quadratic power forms when the mode is affine;
 - guard functions for autonomous switches (diodes), generated from the
   equations. A diode on a 1-junction conducts along its bonds' direction: on
@@ -27,7 +29,7 @@ from typing import Callable
 
 import sympy as sp
 
-from .causality import assign_causality
+from .causality import assign_causality, source_fixed_storages
 from .codegen import ParameterTable, _order_derived
 from .numcode import function_source
 from .elements import Role
@@ -73,7 +75,10 @@ class SwitchedModel:
         self.table = ParameterTable.of(self.parameters)
         storages = [e for e in spec.elements if self.bg.etype(e.name).role is Role.STORAGE]
         self.storage_names = tuple(e.name for e in storages)
-        self.x = tuple([sym(f"{self.bg.etype(e.name).state}_{e.name}") for e in storages] +
+        # slaved to a source in every mode (e.g. an inertia at imposed speed): not a state
+        self.slaved = source_fixed_storages(self.bg)
+        self._own_state = tuple(e.name for e in storages if e.name not in self.slaved)
+        self.x = tuple([sym(f"{self.bg.etype(k).state}_{k}") for k in self._own_state] +
                        [sym(s.name) for s in spec.signals])
         self.state_names = tuple(s.name for s in self.x)
         self.supply_names = tuple(e.name for e in spec.elements
@@ -123,7 +128,7 @@ class SwitchedModel:
             derived.append(prm.name)
             sources[f"derived_{i}"] = function_source(f"derived_{i}", (syms,), prm.definition)
         x0 = []
-        for name in self.storage_names:
+        for name in self._own_state:
             el = self.bg.element(name)
             x0.append(self.names.parse(el.initial, el) if el.initial else sp.Integer(0))
         for s in self.spec.signals:
@@ -201,9 +206,13 @@ class SwitchedModel:
                                   f"{exc.message}{hint}", source=exc.source,
                                   element=exc.element) from None
         eq = derive_mode(self.bg, causality, modemap)
+        missing = [k for k in self.slaved if k not in eq.dependent]
+        if missing:                                  # pragma: no cover - by construction
+            raise DerivationError(f"internal: {missing} not slaved in mode {self.describe(key)}")
+        slaved = {eq.dependent[k][0]: eq.dependent[k][1] for k in self.slaved}
         own = {s.name: r for s, r in zip(eq.states, eq.rhs)}
         rates = []
-        for name, x in zip(self.storage_names + tuple(s.name for s in self.spec.signals),
+        for name, x in zip(self._own_state + tuple(s.name for s in self.spec.signals),
                            self.x):
             rates.append(eq.dependent[name][2] if name in eq.dependent else own[x.name])
         powers = [eq.supplies[k] for k in self.supply_names] + \
@@ -256,8 +265,9 @@ class SwitchedModel:
             guards.append([i, direction, f"{w.name}.{'off' if key[i] else 'on'}", is_affine])
         meta["guards"] = guards
         meta["reset_idx"] = None
-        if eq.dependent:
-            targets = [(self.x.index(sym_), val) for _, (sym_, val, _) in eq.dependent.items()]
+        targets = [(self.x.index(sym_), val) for k, (sym_, val, _) in eq.dependent.items()
+                   if k not in self.slaved]
+        if targets:
             meta["reset_idx"] = [i for i, _ in targets]
             funcs["reset"] = fn(args, [v for _, v in targets], cse=False)
             lin = [sp.Matrix([v]).jacobian(x) for _, v in targets]
@@ -269,5 +279,6 @@ class SwitchedModel:
         funcs["observed"] = fn(args, [eq.observed[k] for k in names])
         meta["observed"] = names
         energy = sum((e for _, e, _ in eq.energy_functions.values()), sp.Integer(0))
+        energy = energy.xreplace(slaved)
         funcs["energy"] = fn((x, hidden), energy, cse=False)
         return {name: function_source(name, *spec) for name, spec in funcs.items()}, meta
