@@ -38,6 +38,7 @@ from tests.reference.ngspice import run_braking  # noqa: E402
 
 MODEL = os.path.join(ROOT, "models", "pwm_braking.yaml")
 OVER = {"f_pwm": 25600.0, "duty": 0.5}
+ROUNDS = 5
 
 
 def radau_restart_baseline(system, t_end, x0, rtol, atol):
@@ -102,45 +103,55 @@ def main():
     t_exact = 0.1 if a.quick else 1.0
     t_short = 0.002 if a.quick else 0.01
 
-    rows = []
-    simulate(spec, 0.001, overrides=OVER, solver="exact", n_samples=None)   # JIT + modes
-    t0 = time.perf_counter()
-    ex = simulate(spec, t_exact, overrides=OVER, solver="exact", n_samples=None)
-    exact_wall = time.perf_counter() - t0
-    exact_solve = ex.stats["solve_seconds"]
-    per_s_exact = exact_solve / t_exact
-    rows.append(("exact engine", t_exact, exact_solve, per_s_exact))
-
-    st = simulate(spec, t_short, overrides=OVER, solver="stiff", n_samples=None)
-    per_s_stiff = st.stats["solve_seconds"] / t_short
-    rows.append(("stiff engine (Radau per mode)", t_short, st.stats["solve_seconds"],
-                 per_s_stiff))
-
     sm = switched_model(spec)
     p = sm.parameter_vector(OVER)
     system = hybrid_system(sm, p)
     x0 = sm.initial_state(p)
-    t0 = time.perf_counter()
-    xb, nfev = radau_restart_baseline(system, t_short, x0, 1e-8, 1e-10)
-    base = time.perf_counter() - t0
-    per_s_base = base / t_short
-    rows.append(("baseline: solve_ivp(Radau) restarted per edge", t_short, base, per_s_base))
-
-    ng = run_braking(emf=p[sm.table.names.index("keq")] * p[sm.table.names.index("omega_k")],
-                     f_pwm=OVER["f_pwm"], duty=OVER["duty"],
-                     V_uc0=p[sm.table.names.index("V_uc0")], t_end=0.02 if a.quick else 0.1,
-                     probes=False, R_leak=p[sm.table.names.index("R_leak")])
     t_ng = 0.02 if a.quick else 0.1
-    per_s_ng = ng["wall_seconds"] / t_ng
-    rows.append(("ngspice (trapezoidal, max step T/200)", t_ng, ng["wall_seconds"], per_s_ng))
+    value = dict(zip(sm.table.names, p))
+    braking = dict(emf=value["keq"] * value["omega_k"], f_pwm=OVER["f_pwm"], duty=OVER["duty"],
+                   V_uc0=value["V_uc0"], t_end=t_ng, probes=False, R_leak=value["R_leak"])
+
+    def exact_run(n=3):
+        """Median solve time of ``n`` runs (short runs: one alone is at the mercy of a
+        scheduler hiccup; the baselines run for seconds and average that out)."""
+        return float(np.median([simulate(spec, t_exact, overrides=OVER, solver="exact",
+                                         n_samples=None).stats["solve_seconds"]
+                                for _ in range(n)]))
+
+    def baseline_run():
+        t0 = time.perf_counter()
+        radau_restart_baseline(system, t_short, x0, 1e-8, 1e-10)
+        return time.perf_counter() - t0
+
+    simulate(spec, 0.001, overrides=OVER, solver="exact", n_samples=None)   # kernel + modes
+    ex = simulate(spec, t_exact, overrides=OVER, solver="exact", n_samples=None)
+    # Paired rounds: this shared VM switches between a fast and a ~2x slower state for
+    # seconds at a time, so each ratio compares runs made back to back in one round.
+    rounds = []
+    for _ in range(ROUNDS):
+        e1 = exact_run() / t_exact
+        base = baseline_run() / t_short
+        e2 = exact_run() / t_exact
+        ng = run_braking(**braking)["wall_seconds"] / t_ng
+        e3 = exact_run() / t_exact
+        rounds.append((e1, base, e2, ng, e3))
+    R = np.array(rounds)
+    ratio_base = np.median(R[:, 1] / (0.5 * (R[:, 0] + R[:, 2])))   # the exact runs around it
+    ratio_ng = np.median(R[:, 3] / (0.5 * (R[:, 2] + R[:, 4])))
+    per_s_exact = float(np.median(R[:, [0, 2, 4]]))
+    per_s_base, per_s_ng = float(np.median(R[:, 1])), float(np.median(R[:, 3]))
+    rows = [("exact engine", t_exact, per_s_exact * t_exact, per_s_exact)]
+    st = simulate(spec, t_short, overrides=OVER, solver="stiff", n_samples=None)
+    rows.append(("stiff engine (Radau per mode)", t_short, st.stats["solve_seconds"],
+                 st.stats["solve_seconds"] / t_short))
+    rows.append(("baseline: solve_ivp(Radau) restarted per edge", t_short, per_s_base * t_short,
+                 per_s_base))
+    rows.append(("ngspice (trapezoidal, max step T/200)", t_ng, per_s_ng * t_ng, per_s_ng))
     # coarser: the largest max step whose window means still agree with the closed form to
     # ~5e-6 (tests/reference/ngspice.py); reported for transparency, the target uses T/200
-    ng20 = run_braking(emf=p[sm.table.names.index("keq")] * p[sm.table.names.index("omega_k")],
-                       f_pwm=OVER["f_pwm"], duty=OVER["duty"],
-                       V_uc0=p[sm.table.names.index("V_uc0")], t_end=t_ng, probes=False,
-                       R_leak=p[sm.table.names.index("R_leak")], max_step=1.0 / OVER["f_pwm"] / 20)
-    rows.append(("ngspice (trapezoidal, max step T/20)", t_ng, ng20["wall_seconds"],
-                 ng20["wall_seconds"] / t_ng))
+    ng20 = run_braking(**braking, max_step=1.0 / OVER["f_pwm"] / 20)["wall_seconds"]
+    rows.append(("ngspice (trapezoidal, max step T/20)", t_ng, ng20, ng20 / t_ng))
 
     # agreement: exact engine vs tight Radau over the short span
     short = simulate(spec, t_short, overrides=OVER, solver="exact", n_samples=None)
@@ -171,10 +182,14 @@ def main():
     print(f"{'engine':<48} {'span s':>8} {'wall s':>10} {'s per sim s':>12} {'ratio':>10}")
     for name, span, wall, per in rows:
         print(f"{name:<48} {span:>8g} {wall:>10.4g} {per:>12.4g} {per / per_s_exact:>10.1f}")
-    print("\n(ratio: seconds per simulated second over the exact engine's; short spans are "
-          "scaled per simulated second)")
-    print(f"exact engine vs baseline: {per_s_base / per_s_exact:,.0f}x faster "
-          f"(target >= 2,000x); vs ngspice: {per_s_ng / per_s_exact:,.0f}x (target >= 1,000x)")
+    print("\n(ratio: seconds per simulated second over the exact engine's median; short spans "
+          "are scaled per simulated second; medians over the rounds below)")
+    print("rounds, s per simulated s: exact (median of 3) | baseline | exact | ngspice T/200 | "
+          "exact")
+    for r in rounds:
+        print("   " + " | ".join(f"{v:.4g}" for v in r))
+    print(f"exact engine vs baseline: {ratio_base:,.0f}x faster (median of per-round ratios; "
+          f"target >= 2,000x); vs ngspice: {ratio_ng:,.0f}x (target >= 1,000x)")
     print(f"states vs tight Radau (rtol 1e-12) after {t_short} s: max relative difference "
           f"{rel.max():.2e} (target 1e-8)  [{', '.join(f'{s}={r:.1e}' for s, r in zip(sm.state_names, rel))}]")
     print(f"bg simulate {t_exact} s: cold {cold:.2f} s (empty mode cache; target < 3 s), warm "
