@@ -1,4 +1,4 @@
-"""Numeric code from mode equations: ``lambdify`` with CSE and an analytic Jacobian.
+"""Numeric code from mode equations: generated numpy code (:mod:`bondgraph.numcode`) with CSE and an analytic Jacobian.
 
 The generated right-hand side works on the *augmented* state: the model's
 states followed by one energy integral per source and per resistor
