@@ -43,7 +43,10 @@ def _flatten(e, out):
     if isinstance(e, sp.MatrixBase):
         rows = [[_flatten(e[i, j], out) for j in range(e.cols)] for i in range(e.rows)]
         return ("matrix", rows)
-    out.append(sp.sympify(e))
+    if isinstance(e, bool) or not isinstance(e, (sp.Basic, int, float)):
+        raise TypeError(f"internal error: {type(e).__name__} where an expression was expected")
+    out.append(e if isinstance(e, sp.Basic) else (sp.Integer(e) if isinstance(e, int)
+                                                   else sp.Float(e)))
     return ("leaf", len(out) - 1)
 
 
