@@ -164,7 +164,8 @@ class SwitchedModel:
 
     # -- runtime data (see SwitchedRuntime) ----------------------------------------
     def parameter_vector(self, overrides=None):
-        return self.table.vector(overrides)
+        """This model's numbers, then ``overrides`` (see ``SwitchedRuntime.parameter_vector``)."""
+        return self.runtime.parameter_vector({**self.table.defaults, **(overrides or {})})
 
     def inputs(self, t, p):
         return self.runtime.inputs(t, p)
