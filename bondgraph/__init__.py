@@ -3,7 +3,11 @@
 Pipeline, one stage per module, each taking and returning plain data::
 
     Model / yamlio.load  ->  graph.build_graph  ->  causality.assign_causality
-    ->  equations.derive_mode  ->  codegen.generate  ->  solvers  ->  SimResult + Ledger
+    ->  equations.derive_mode (one per mode)  ->  symbolic (generated code)
+    ->  runtime (numeric, cached)  ->  validate  ->  solvers  ->  SimResult + Ledger
+
+A model without switches is a switched model with one mode: every model runs
+through the same driver, :func:`simulate`.
 
 Examples
 --------
@@ -23,8 +27,9 @@ _WHERE = {
     "AlgebraicLoopError": "errors", "BondGraphError": "errors", "CausalityConflict": "errors",
     "DerivationError": "errors", "ExpressionError": "errors", "ModelError": "errors",
     "ModelErrors": "errors", "Source": "errors", "BondGraph": "graph", "build_graph": "graph",
-    "Model": "model", "ModelSpec": "model", "compile_model": "simulation", "simulate": "simulation",
-    "load": "yamlio", "loads": "yamlio",
+    "Model": "model", "ModelSpec": "model", "compile_model": "compiler",
+    "Compiler": "compiler", "simulate": "simulation", "JumpWarning": "simulation",
+    "SimResult": "results", "validate": "validate", "load": "yamlio", "loads": "yamlio",
 }
 
 
@@ -39,6 +44,7 @@ def __getattr__(name):
 
 __all__ = ["Model", "ModelSpec", "load", "loads", "build_graph", "BondGraph",
            "assign_causality", "Causality", "StorageCausality", "derive", "derive_mode",
-           "ModeEquations", "compile_model", "simulate", "BondGraphError", "ModelError",
+           "ModeEquations", "compile_model", "Compiler", "simulate", "SimResult", "JumpWarning",
+           "validate", "BondGraphError", "ModelError",
            "ModelErrors", "ExpressionError", "CausalityConflict", "AlgebraicLoopError",
            "DerivationError", "Source"]

@@ -1,19 +1,20 @@
-"""On-disk cache of derived modes: generated code, keyed by the model's structure.
+"""The disk cache of generated code, and the one place generated code is executed.
 
-Each mode's numeric functions are stored as the Python source that
-:mod:`bondgraph.numcode` generated (a module of plain numpy code) plus a JSON file
-of metadata, under ``$BONDGRAPH_CACHE`` (default ``~/.cache/bondgraph-sim``),
-in a folder named by the structure hash, the cache format's version and a hash
-of the modules that derive and generate the code (an edit there starts afresh).
-A second run of the same model imports the module instead of redoing the
-symbolic work. The files are written atomically. They are our own generated
-code, not model text; delete the folder to clear the cache.
+A model structure's numeric runtime and its modes are stored as the Python
+source :mod:`bondgraph.numcode` generated (plain numpy code) plus JSON
+metadata, under ``$BONDGRAPH_CACHE`` (default ``~/.cache/bondgraph-sim``), in
+a folder named by the structure hash, the cache format's version and a digest
+of every module that writes or reads cached code and of the sympy and numpy
+versions (an edit there, or an upgrade, starts afresh). Files are written
+atomically. They are our own generated code, never model text, and they are
+executed only from a folder owned by the user and writable by nobody else:
+anything else is ignored (and derived again).
 
 Examples
 --------
 >>> import tempfile
->>> c = ModeCache("abc", root=tempfile.mkdtemp())
->>> c.load((True, False)) is None
+>>> c = DiskCache("abc", root=tempfile.mkdtemp())
+>>> c.load_mode((True, False)) is None
 True
 """
 from __future__ import annotations
@@ -22,14 +23,20 @@ import functools
 import hashlib
 import json
 import os
+import stat
 import sys
+from importlib import metadata
 
 from .results import write_atomic
 
-__all__ = ["ModeCache", "cache_root", "compile_source"]
+__all__ = ["DiskCache", "cache_root", "compile_source", "FORMAT"]
 
-_VERSION = "3"
+FORMAT = "4"
+_RUNTIME = "runtime.json"
 _NAMESPACE: dict = {}
+# every module whose edit changes what is written to, or how it is read from, the cache
+_CODE_MODULES = ("cache.py", "causality.py", "elements.py", "equations.py", "expr.py",
+                 "graph.py", "model.py", "numcode.py", "runtime.py", "symbolic.py")
 
 
 def _numpy_names() -> dict:
@@ -57,61 +64,122 @@ def cache_root() -> str:
         os.path.expanduser("~"), ".cache", "bondgraph-sim")
 
 
-_DERIVATION_SOURCES = ("causality.py", "equations.py", "expr.py", "graph.py", "elements.py",
-                       "numcode.py", "switching.py", "codegen.py")
+def _version(dist: str) -> str:
+    try:
+        return metadata.version(dist)
+    except metadata.PackageNotFoundError:      # pragma: no cover - installed with us
+        return "?"
 
 
 @functools.lru_cache(maxsize=None)
-def _code_digest() -> str:
-    """Hash of the modules that derive and generate a mode: an edit there voids the cache."""
-    h = hashlib.sha1()
+def code_digest() -> str:
+    """Digest of the modules that write and read cached code, and of sympy's and numpy's
+    versions: an edit or an upgrade voids the cache."""
+    h = hashlib.sha256()
     here = os.path.dirname(os.path.abspath(__file__))
-    for name in _DERIVATION_SOURCES:
+    for name in _CODE_MODULES:
         with open(os.path.join(here, name), "rb") as fh:
-            h.update(fh.read())
-    return h.hexdigest()[:12]
+            h.update(name.encode() + b"\0" + fh.read())
+    h.update(f"sympy {_version('sympy')} numpy {_version('numpy')} "
+             f"python {sys.version_info[:2]}".encode())
+    return h.hexdigest()[:16]
 
 
 def _bits(key) -> str:
     return "".join("1" if v else "0" for v in key) or "none"
 
 
-class ModeCache:
-    """Generated code of the modes of one model structure."""
+def _private(path: str) -> bool:
+    """Owned by this user and writable by nobody else (files we may execute)."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return False
+    uid = getattr(os, "getuid", lambda: st.st_uid)()
+    return st.st_uid == uid and not st.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
 
-    def __init__(self, structure_key: str, root: str | None = None):
-        tag = f"{structure_key[:32]}-v{_VERSION}-{_code_digest()}"
-        self.dir = os.path.join(root or cache_root(), tag)
-        self.enabled = os.environ.get("BONDGRAPH_NO_CACHE") is None
 
-    def load(self, key):
+class DiskCache:
+    """Generated code of one model structure on disk.
+
+    Parameters
+    ----------
+    structure_key : str
+    root : str, optional
+        Default :func:`cache_root`.
+    enabled : bool
+        False: every load misses and nothing is written.
+    """
+
+    def __init__(self, structure_key: str, root: str | None = None, enabled: bool = True):
+        self.root = root or cache_root()
+        self.dir = os.path.join(self.root, f"{structure_key[:32]}-v{FORMAT}-{code_digest()}")
+        self.key = structure_key
+        self.enabled = enabled and os.environ.get("BONDGRAPH_NO_CACHE") is None
+
+    def _trusted(self, *paths) -> bool:
+        return all(_private(p) for p in (self.dir, *paths))
+
+    def _makedirs(self) -> None:
+        os.makedirs(self.dir, mode=0o700, exist_ok=True)
+
+    # -- the runtime ----------------------------------------------------------------
+    def load_runtime(self):
+        """``(meta, sources)`` of the cached runtime, or None."""
+        if not self.enabled:
+            return None
+        path = os.path.join(self.dir, _RUNTIME)
+        try:
+            if not self._trusted(path):
+                return None
+            with open(path, encoding="utf-8") as fh:
+                doc = json.load(fh)
+            if doc.get("key") != self.key:
+                return None
+            return doc["meta"], doc["sources"]
+        except (OSError, ValueError, KeyError, TypeError):
+            return None
+
+    def store_runtime(self, meta: dict, sources: dict) -> None:
+        if not self.enabled:
+            return
+        doc = json.dumps({"key": self.key, "meta": meta, "sources": sources})
+        try:
+            self._makedirs()
+            write_atomic(os.path.join(self.dir, _RUNTIME), lambda fh: fh.write(doc.encode()))
+        except OSError as exc:            # a read-only home must not stop a simulation
+            print(f"bondgraph: cache not written ({exc})", file=sys.stderr)
+
+    # -- modes ------------------------------------------------------------------------
+    def load_mode(self, key):
         """``(functions, meta)`` of a cached mode, or None."""
         if not self.enabled:
             return None
         base = os.path.join(self.dir, _bits(key))
         try:
+            if not self._trusted(base + ".json", base + ".py"):
+                return None
             with open(base + ".json", encoding="utf-8") as fh:
                 meta = json.load(fh)
-            with open(base + ".py", encoding="utf-8") as fh:
-                space = compile_source(fh.read(), base + ".py")
             if meta.get("key") != list(key):
                 return None
+            with open(base + ".py", encoding="utf-8") as fh:
+                space = compile_source(fh.read(), base + ".py")
             return {name: space[name] for name in meta["functions"]}, meta
-        except (OSError, ValueError, SyntaxError, KeyError):
+        except (OSError, ValueError, SyntaxError, KeyError, TypeError):
             return None
 
-    def store(self, key, sources: dict, meta: dict) -> None:
-        """Write a mode's generated sources (name -> ``def`` text) and metadata; failures
-        are ignored."""
+    def store_mode(self, key, sources: dict, meta: dict) -> None:
+        """Write a mode's generated sources (name -> ``def`` text) and metadata."""
         if not self.enabled:
             return
         try:
-            os.makedirs(self.dir, exist_ok=True)
+            self._makedirs()
             parts = ["# generated by bondgraph: mode functions (numpy names are provided by "
                      "bondgraph.cache.compile_source)", *sources.values()]
             base = os.path.join(self.dir, _bits(key))
             write_atomic(base + ".py", lambda fh: fh.write("\n".join(parts).encode()))
             meta = {**meta, "key": list(key), "functions": list(sources)}
             write_atomic(base + ".json", lambda fh: fh.write(json.dumps(meta).encode()))
-        except (OSError, TypeError) as exc:  # a read-only home must not stop a simulation
-            print(f"bondgraph: mode cache not written ({exc})", file=sys.stderr)
+        except (OSError, TypeError) as exc:
+            print(f"bondgraph: cache not written ({exc})", file=sys.stderr)

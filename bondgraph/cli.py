@@ -105,7 +105,8 @@ def _equations_json(eq, p_values) -> dict:
         "model": eq.name, "mode": dict(eq.mode),
         "states": [{"name": s.name, "element": s.element, "quantity": s.quantity,
                     "initial": str(s.initial)} for s in eq.states],
-        "inputs": [{"name": i.name, "kind": i.kind, "value": str(i.value)} for i in eq.inputs],
+        "inputs": [{"name": i.name, "symbol": str(i.symbol), "kind": i.kind,
+                    "value": str(i.value)} for i in eq.inputs],
         "parameters": {p.name: {"value": p_values[p.name],
                                 "definition": None if p.definition is None
                                 else str(p.definition)} for p in eq.parameters},
@@ -119,12 +120,12 @@ def _equations_json(eq, p_values) -> dict:
 def cmd_equations(args, out) -> int:
     import sympy as sp
 
-    from .simulation import compile_model
+    from .compiler import compile_model
     overrides = _parse_set(args.set)
     spec = _load(args.model, overrides)
     compiled = compile_model(spec)
     eq = compiled.equations
-    pv = dict(zip(compiled.code.parameter_names, compiled.parameter_vector().tolist()))
+    pv = compiled.values()
     if args.format == "json":
         out.write(json.dumps(_equations_json(eq, pv), indent=2) + "\n")
         return 0
@@ -133,7 +134,7 @@ def cmd_equations(args, out) -> int:
         else (lambda n: f"d{n}/dt")
     out.write(f"% model {eq.name}\n" if args.format == "latex" else f"model {eq.name}\n")
     out.write(f"states: {', '.join(s.name for s in eq.states)}\n"
-              f"inputs: {', '.join(f'{i.name} = {fmt(i.value)}' for i in eq.inputs)}\n")
+              f"inputs: {', '.join(f'{i.symbol} = {fmt(i.value)}' for i in eq.inputs)}\n")
     if eq.derivative_storages:
         out.write(f"eliminated (derivative causality): {', '.join(eq.derivative_storages)}\n")
     for s, r in zip(eq.states, eq.rhs):
@@ -141,56 +142,81 @@ def cmd_equations(args, out) -> int:
     return 0
 
 
+def _parse_samples(text):
+    if text is None:
+        return None
+    if text == "events":
+        return "events"
+    try:
+        k = int(text)
+    except ValueError:
+        k = 0
+    if k < 2:
+        raise ModelError(f"--samples {text!r}: expected an integer >= 2 or 'events'")
+    return k
+
+
 def cmd_simulate(args, out) -> int:
+    from .simulation import DEFAULT_SAMPLES, simulate
     overrides = _parse_set(args.set)
     window = _parse_window(args.window)
+    samples = _parse_samples(args.samples)
+    if samples is not None and args.dt is not None:
+        raise ModelError("--samples and --dt: give one of them")
+    signals = [s.strip() for s in args.signals.split(",") if s.strip()] if args.signals \
+        else None
     spec = _load(args.model, overrides)
-    if args.out and not args.out.endswith((".csv", ".npz")):
-        raise ModelError(f"--out {args.out}: must end in .csv or .npz")
-    if window is not None and window[1] > args.t_end:
-        raise ModelError(f"--window {args.window}: ends after --t-end {args.t_end}")
-    if spec.switches:            # warm cache: no sympy (see bondgraph.runtime)
-        from .hybrid import simulate_switched as simulate
-    else:
-        from .simulation import simulate
+    if args.out:
+        if not args.out.endswith((".csv", ".npz")):
+            raise ModelError(f"--out {args.out}: must end in .csv or .npz")
+        folder = os.path.dirname(os.path.abspath(args.out))
+        if not os.path.isdir(folder):
+            raise ModelError(f"--out {args.out}: no folder '{folder}'")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = simulate(spec, args.t_end, window=window, method=args.method,
-                       solver=args.solver, n_samples=None if spec.switches else 2001)
+        res = simulate(spec, args.t_end, window=window, method=args.method, solver=args.solver,
+                       samples=samples or DEFAULT_SAMPLES, dt=args.dt, signals=signals)
     for w in caught:
         print(f"bg simulate: warning: {w.message}", file=sys.stderr)
-    if args.out:
+    if not res.success:
+        print(f"bg simulate: the run failed: {res.message}", file=sys.stderr)
+    if args.out and res.success:
         res.to_file(args.out)
     if args.json:
-        out.write(res.to_json(window) + "\n")
-    else:
-        led = res.ledger_over(window) if window else res.ledger
-        out.write(f"simulated '{spec.name}' to t = {res.t[-1]:g} s: {res.message}\n")
-        for name in res.signals:
-            if "[" not in name and "." not in name:
-                out.write(f"  {name:<12} final {res[name][-1]: .6g}\n")
-        for el in spec.elements:     # co-energy variables of the storages
-            key = {"I": f"{el.name}.f", "C": f"{el.name}.e"}.get(el.type)
-            if key and key in res:
-                out.write(f"  {key:<12} final {res[key][-1]: .6g}\n")
-        if spec.switches:
-            st = res.stats
-            out.write(f"  engine {st['engine']}: {st['n_mode_switches']} mode switches, "
-                      f"{st['n_events_located']} events located, {st['n_modes_derived']} modes "
-                      f"derived, solve {st['solve_seconds']:.3g} s\n")
-        eff = res.summary(window).get("efficiency")
-        if eff and eff["efficiency"] is not None:
-            out.write(f"  efficiency: {eff['efficiency']:.4f} (energy into {eff['stored_in']} "
-                      f"over energy from {eff['supplied_by']})\n")
-        out.write(f"energy over [{led.t0:g}, {led.t1:g}] s (J):\n")
-        for title, part in (("supplied", led.supplied), ("dissipated", led.dissipated),
-                            ("stored (change)", led.stored), ("lost in jumps", led.jumps)):
-            items = ", ".join(f"{k} {v:.6g}" for k, v in part.items() if v != 0.0)
-            if items:
-                out.write(f"  {title:<16} {items}\n")
-        out.write(f"  balance residual {led.residual:.3g} ({led.relative_residual():.2g} "
-                  "relative)\n")
+        out.write(res.to_json() + "\n")
+    elif res.success:
+        _report(res, spec, out)
     return 0 if res.success else 1
+
+
+def _report(res, spec, out) -> None:
+    ws = res.over()
+    led = ws.ledger
+    out.write(f"simulated '{spec.name}' to t = {res.t_end:g} s: {res.message}\n")
+    for name, v in res.final.items():
+        if "[" not in name and "." not in name:
+            out.write(f"  {name:<12} final {v: .6g}\n")
+    for el in spec.elements:     # co-energy variables of the storages
+        key = {"I": f"{el.name}.f", "C": f"{el.name}.e"}.get(el.type)
+        if key and key in ws.mean:
+            out.write(f"  {key:<12} final {res.final[key]: .6g}   over [{ws.window[0]:g}, "
+                      f"{ws.window[1]:g}] s: mean {ws.mean[key]: .6g}, rms {ws.rms[key]: .6g}, "
+                      f"min {ws.min[key]: .6g}, max {ws.max[key]: .6g}\n")
+    st = res.stats
+    out.write(f"  engine {st['engine']}: {st['n_mode_switches']} mode switches, "
+              f"{st['n_events_located']} events located, {st['n_modes']} modes "
+              f"({st['n_modes_derived']} derived), solve {st['solve_seconds']:.3g} s\n")
+    eff = res.efficiency()
+    if eff and eff["efficiency"] is not None:
+        out.write(f"  efficiency: {eff['efficiency']:.4f} ({eff['definition']})\n")
+    out.write(f"energy over [{led.t0:g}, {led.t1:g}] s (J):\n")
+    for title, part in (("supplied", led.supplied), ("dissipated", led.dissipated),
+                        ("stored (change)", led.stored), ("lost in jumps", led.jumps)):
+        items = ", ".join(f"{k} {v:.6g}" for k, v in part.items() if v != 0.0)
+        if items:
+            out.write(f"  {title:<16} {items}\n")
+    out.write(f"  balance residual {led.residual:.3g} ({led.relative_residual():.2g} "
+              "relative)\n")
 
 
 def _parser():
@@ -210,9 +236,18 @@ def _parser():
     s.add_argument("model")
     s.add_argument("--set", action="append", metavar="NAME=VALUE")
     s.add_argument("--t-end", type=float, default=1.0)
-    s.add_argument("--window", metavar="T0:T1")
+    s.add_argument("--window", metavar="T0:T1",
+                   help="window of the statistics, ledger and efficiency (default the run)")
     s.add_argument("--out", metavar="FILE.csv|FILE.npz")
-    s.add_argument("--json", action="store_true")
+    s.add_argument("--json", action="store_true",
+                   help="print the summary: final values, exact mean/rms/min/max of every "
+                        "signal over the window, energy ledger, efficiency, stats")
+    s.add_argument("--samples", metavar="N|events",
+                   help="output samples: an even grid of N points (default 2001), or "
+                        "'events': every interval end and mode change (pre and post)")
+    s.add_argument("--dt", type=float, metavar="STEP", help="output samples every STEP s")
+    s.add_argument("--signals", metavar="A,B,...",
+                   help="evaluate and write only these signals")
     s.add_argument("--method", choices=("Radau", "BDF", "LSODA"), default="Radau",
                    help="stiff integrator")
     s.add_argument("--solver", choices=("auto", "exact", "stiff"), default="auto",

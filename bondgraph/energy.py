@@ -1,8 +1,8 @@
 """The energy ledger: what each element supplied, dissipated or stored.
 
 Supplied and dissipated energies are the solver's own integrals of power
-(extra states ``E[...]``); stored energy is the storage function evaluated
-at the ends. The balance residual is
+(extra states ``E[...]``, exact on the exact engine); stored energy is each
+storage's energy function at the ends of the window. The balance residual is
 ``sum(supplied) - sum(dissipated) - sum(change in storage)``, which sits at
 the solver's tolerance when the run is correct. Energy lost in state jumps
 (a switch that forces an inductor current to zero) is a separate,
@@ -19,9 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Mapping
 
-import numpy as np
-
-__all__ = ["Ledger", "ledger_from_samples"]
+__all__ = ["Ledger"]
 
 
 @dataclass(frozen=True)
@@ -71,28 +69,3 @@ class Ledger:
                 "total_dissipated": self.total_dissipated,
                 "total_stored": self.total_stored,
                 "residual": self.residual, "relative_residual": self.relative_residual()}
-
-
-def ledger_from_samples(t, integrals: Mapping[str, tuple[str, np.ndarray]],
-                        stored: Mapping[str, np.ndarray], window=None,
-                        jumps: Mapping[str, np.ndarray] | None = None) -> Ledger:
-    """Build a ledger from sampled energy integrals and stored energies.
-
-    Parameters
-    ----------
-    t : array of sample times (the window ends must be samples)
-    integrals : element -> (``"supplied"`` | ``"dissipated"``, cumulative energy samples)
-    stored : element -> stored-energy samples
-    window : (t0, t1), optional; default the whole run
-    jumps : element -> cumulative energy lost in resets, optional
-    """
-    t = np.asarray(t)
-    t0, t1 = (t[0], t[-1]) if window is None else window
-    i0 = int(np.searchsorted(t, t0, side="left"))
-    i1 = int(np.searchsorted(t, t1, side="right")) - 1
-    d = lambda a: float(a[i1] - a[i0])  # noqa: E731
-    sup = {k: d(a) for k, (kind, a) in integrals.items() if kind == "supplied"}
-    dis = {k: d(a) for k, (kind, a) in integrals.items() if kind == "dissipated"}
-    sto = {k: d(a) for k, a in stored.items()}
-    jmp = {k: d(a) for k, a in (jumps or {}).items()}
-    return Ledger(float(t[i0]), float(t[i1]), sup, dis, sto, jmp)

@@ -18,7 +18,7 @@ Examples
 >>> m.bonds("V -> j", "j -> R", "j -> L")
 >>> eq = derive(m.spec())
 >>> eq.rhs[0]
-V - R*p_L/L
+V.e - R*p_L/L
 >>> sp.expand(eq.observed["R.p"])
 R*p_L**2/L**2
 """
@@ -36,11 +36,11 @@ from .causality import Causality, StorageCausality, assign_causality
 from .elements import Role
 from .errors import AlgebraicLoopError, DerivationError, ModelError
 from .expr import names_in, parse_assignment, parse_expression
-from .graph import TIME, BondGraph, build_graph
+from .graph import TIME, BondGraph, build_graph, input_name
 from .model import ModelSpec
 
-__all__ = ["State", "Input", "Parameter", "ModeEquations", "derive", "derive_mode", "sym",
-           "T"]
+__all__ = ["State", "Input", "Parameter", "Check", "ModeEquations", "derive", "derive_mode",
+           "signal_names", "sym", "T"]
 
 
 def sym(name: str) -> sp.Symbol:
@@ -77,6 +77,22 @@ class Parameter:
 
 
 @dataclass(frozen=True)
+class Check:
+    """A condition on the run's own numbers under which a symbolic decision holds.
+
+    ``kind`` is ``"nonzero"`` (``expr`` is a divisor), ``"regular"`` (``expr`` is the
+    square matrix of a linear algebraic loop, or ``E`` of derivative causality, that was
+    solved symbolically) or ``"inverse"`` (``expr = (sol, g, var, y)``: the branch ``sol(y)``
+    chosen as the inverse of the law ``y = g(var)``).
+    """
+
+    kind: str
+    expr: object
+    element: str
+    what: str
+
+
+@dataclass(frozen=True)
 class ModeEquations:
     """State equations of one mode: ``E dx/dt = f`` and ``dx/dt = rhs``.
 
@@ -105,6 +121,8 @@ class ModeEquations:
     dependent: Mapping[str, tuple] = field(default_factory=dict)
     #: every storage: name -> (own state symbol, stored energy in it, initial value)
     energy_functions: Mapping[str, tuple] = field(default_factory=dict)
+    #: conditions on the numbers under which this derivation holds (see :class:`Check`)
+    checks: tuple[Check, ...] = ()
 
     @property
     def x(self):
@@ -137,7 +155,8 @@ class _Names:
     def __init__(self, spec: ModelSpec, bg: BondGraph):
         self.params = {p.name: sym(p.name) for p in spec.parameters}
         self.signals = {s.name: sym(s.name) for s in spec.signals}
-        self.inputs = {e.name: sym(e.name) for e in spec.elements
+        # a source's input is its own effort or flow ('V.e'): never the parameter 'V'
+        self.inputs = {e.name: sym(input_name(e)) for e in spec.elements
                        if bg.etype(e.name).role is Role.SOURCE
                        and not (set(names_in(e.value)) & {s.name for s in spec.signals})}
 
@@ -167,9 +186,15 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
     states, xdot, psi, dsym = [], {}, {}, {}
     inputs, supplies, dissipators, storages, elem_vars = [], {}, {}, {}, {}
     energy_fns, dep_state = {}, {}
+    checks: list[Check] = []
 
     def put(var, expr, who):
         assign[var] = (_expr(expr), who)
+
+    def divisor(expr, el, what):
+        if not (expr.is_number and expr != 0):
+            checks.append(Check("nonzero", expr, el.name, what))
+        return expr
 
     for el in spec.elements:
         et = bg.etype(el.name)
@@ -195,7 +220,8 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
             receives_flow = eff[b] != el.name
             if el.law is None:
                 r = nm.parse(el.value, el)
-                put(*((E_[b], r * f) if receives_flow else (F_[b], s * E_[b] / r)), el.name)
+                put(*((E_[b], r * f) if receives_flow else
+                      (F_[b], s * E_[b] / divisor(r, el, "its resistance"))), el.name)
             else:
                 ev, fv = sp.Dummy("e"), sp.Dummy("f")
                 lhs, g = parse_assignment(el.law, {**nm.params, **nm.signals, "e": ev, "f": fv},
@@ -203,7 +229,8 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
                                           element=el.name)
                 want = "e" if receives_flow else "f"
                 if lhs != want:     # law gives lhs(other); causality needs other(lhs)
-                    g = _invert(g, fv if lhs == "e" else ev, ev if lhs == "e" else fv, el)
+                    g = _invert(g, fv if lhs == "e" else ev, ev if lhs == "e" else fv, el,
+                                checks)
                 if want == "e":
                     put(E_[b], g.xreplace({fv: f}), el.name)
                 else:
@@ -217,7 +244,7 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
             flow_like = F_[b] if el.type == "I" else E_[b]
             if el.law is None:
                 k = nm.parse(el.value, el)
-                law = x / k
+                law = x / divisor(k, el, "its value")
             else:
                 _, law = parse_assignment(el.law, {**nm.params, **nm.signals, qty: x},
                                           targets=set(et.law_targets), source=el.source,
@@ -242,6 +269,8 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
             (a, _), (c, _) = sorted(bonds, key=lambda kv: kv[1] != "in")
             m = nm.parse(el.modulus, el)
             into = eff[a] == el.name
+            if into:                       # this causality divides by the modulus
+                divisor(m, el, "its modulus")
             if el.type in ("TF", "MTF"):
                 pairs = ((E_[c], E_[a] / m), (F_[a], F_[c] / m)) if into else \
                     ((E_[a], m * E_[c]), (F_[c], m * F_[a]))
@@ -255,7 +284,7 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
             _junction(el, bonds, eff, E_, F_, mode, put)
 
     loops = []
-    values = _solve_assignments(assign, loops)
+    values = _solve_assignments(assign, loops, checks)
     sub = lambda ex: _expr(ex).xreplace(values)  # noqa: E731
     x_list = [st.symbol for st in states]
     for sig in spec.signals:
@@ -294,7 +323,12 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
         G0 = G.xreplace({D: 0 for D in Ds})
         Emat = sp.eye(len(x_list)) - GD * J
         fvec = G0 + GD * w
-        rhs = Emat.LUsolve(fvec) if Emat != sp.eye(len(x_list)) else fvec
+        if Emat != sp.eye(len(x_list)):
+            checks.append(Check("regular", Emat, next(iter(dsym)),
+                                "the storages in derivative causality"))
+            rhs = Emat.LUsolve(fvec)
+        else:
+            rhs = fvec
         rhs = rhs.applyfunc(lambda ex: sp.factor_terms(sp.together(ex)))
         Dval = {D: (J * rhs + w)[i] for i, D in enumerate(Ds)}
     else:
@@ -332,7 +366,39 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
         constraints=MappingProxyType({k: final(v) for k, v in psi.items()}),
         dependent=MappingProxyType({k: (dep_state[k], final(psi[k]), Dval[dsym[k]])
                                     for k in dsym}),
-        energy_functions=MappingProxyType(energy_fns))
+        energy_functions=MappingProxyType(energy_fns),
+        checks=tuple(Check(c.kind, _final_check(c, final), c.element, c.what)
+                     for c in checks))
+
+
+def _final_check(c, final):
+    """A check's expression in states, inputs and parameters (bond variables removed)."""
+    if c.kind == "nonzero":
+        return final(c.expr)
+    if c.kind == "regular":
+        return c.expr.applyfunc(final)
+    return c.expr
+
+
+def signal_names(bg: BondGraph) -> tuple[str, ...]:
+    """Names of the observed signals of every mode, in :func:`derive_mode`'s order: bond
+    efforts and flows, element efforts, flows and powers (two-ports: both ports), the
+    junctions' common effort or flow, the storages' energies."""
+    out = []
+    for b in bg.graph.graph["bond_order"]:
+        out += [f"{b}.e", f"{b}.f"]
+    for el in bg.spec.elements:
+        ports = bg.etype(el.name).ports
+        if ports == 1:
+            out += [f"{el.name}.e", f"{el.name}.f", f"{el.name}.p"]
+        elif ports == 2:
+            out += [f"{el.name}.{k}" for k in ("e1", "f1", "e2", "f2", "p")]
+    for el in bg.spec.elements:
+        if el.type in ("0", "1"):
+            out.append(f"{el.name}.{'e' if el.type == '0' else 'f'}")
+    out += [f"{el.name}.E" for el in bg.spec.elements
+            if bg.etype(el.name).role is Role.STORAGE]
+    return tuple(out)
 
 
 def _expr(value) -> sp.Expr:
@@ -371,7 +437,7 @@ def _junction(el, bonds, eff, E_, F_, mode, put):
         el.name)
 
 
-def _solve_assignments(assign, loops) -> dict:
+def _solve_assignments(assign, loops, checks) -> dict:
     """Order the assignments; solve algebraic loops (strongly connected blocks)."""
     dep = nx.DiGraph()
     dep.add_nodes_from(assign)
@@ -399,6 +465,8 @@ def _solve_assignments(assign, loops) -> dict:
                 raise AlgebraicLoopError("singular algebraic loop (the loop's equations "
                                          f"are dependent) through {', '.join(who)}",
                                          element=who[0])
+            checks.append(Check("regular", A.xreplace(values), who[0],
+                                f"the algebraic loop through {', '.join(who)}"))
             sol = A.LUsolve(rhs)
             for v, ex in zip(members, sol):
                 values[v] = sp.together(ex)
@@ -431,13 +499,15 @@ def _singular(A) -> bool:
     return sp.simplify(A.det()) == 0
 
 
-def _invert(g, var, result, el):
+def _invert(g, var, result, el, checks):
     """Solve ``y = g(var)`` for ``var`` and return it as a function of ``result`` (= y).
 
     Branches that are not real inverses (checked at sample points) are dropped.
     """
     slope = sp.diff(g, var)
     if not slope.has(var) and slope != 0:          # linear law: the inverse is exact
+        if not slope.is_number:
+            checks.append(Check("nonzero", slope, el.name, "the slope of its law"))
         return (result - g.xreplace({var: 0})) / slope
     y = sp.Dummy("y", real=True)
     sols = [s for s in sp.solve(sp.Eq(y, g), var) if _real_inverse(s, g, var, y)]
@@ -445,6 +515,8 @@ def _invert(g, var, result, el):
         raise DerivationError("the causality here needs the inverse of the law, which has "
                               f"{len(sols) or 'no'} real closed-form solution(s)",
                               source=el.source, element=el.name)
+    checks.append(Check("inverse", (sols[0], g, var, y), el.name,
+                        "the inverse of its law chosen when the equations were derived"))
     return sols[0].xreplace({y: result})
 
 

@@ -27,7 +27,7 @@ from .errors import ExpressionError, ModelError, ModelErrors
 from .expr import names_in
 from .model import ModelSpec
 
-__all__ = ["BondGraph", "build_graph", "TIME"]
+__all__ = ["BondGraph", "build_graph", "TIME", "state_name", "input_name"]
 
 TIME = "t"
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
@@ -135,16 +135,73 @@ def build_graph(spec: ModelSpec) -> BondGraph:
     return BondGraph(spec, g)
 
 
+def state_name(element) -> str | None:
+    """The state of a storage element (``p_<I>``, ``q_<C>``), None for other types."""
+    et = ELEMENT_TYPES.get(element.type)
+    return f"{et.state}_{element.name}" if et is not None and et.state else None
+
+
+def input_name(element) -> str:
+    """The input symbol of a source: its own effort (Se) or flow (Sf), ``V.e``."""
+    return f"{element.name}.{'e' if element.type == 'Se' else 'f'}"
+
+
+_AUTO_FIELDS = ("value", "law", "modulus", "initial")
+
+
+def _check_namespaces(spec: ModelSpec, elements: dict) -> list[ModelError]:
+    """Time is reserved; parameters, signals, states and bond/element signals never share a
+    name. A clash is an error that names both."""
+    errors = []
+    owner: dict[str, tuple[str, object]] = {}      # name -> (what, spec item)
+
+    def claim(name, what, item, element):
+        if name == TIME:
+            errors.append(ModelError(f"{what} '{name}': the name '{TIME}' is reserved for "
+                                     "time", source=item.source, element=element))
+            return
+        if name in owner:
+            first, other = owner[name]
+            errors.append(ModelError(f"{what} '{name}' clashes with {first} '{name}' "
+                                     f"(at {other.source})", source=item.source,
+                                     element=element))
+            return
+        owner[name] = (what, item)
+
+    for p in spec.parameters:
+        head, dot, field = p.name.partition(".")
+        auto = dot and field in _AUTO_FIELDS and (head in elements or
+                                                  any(s.name == head for s in spec.signals))
+        if not auto and not _IDENT.match(p.name):
+            errors.append(ModelError(f"parameter name '{p.name}' must be an identifier "
+                                     "(letters, digits, _)", source=p.source, element=p.name))
+        claim(p.name, "parameter", p, p.name)
+    for e in elements.values():
+        name = state_name(e)
+        if name is not None:
+            claim(name, f"the state of {e.type} '{e.name}'", e, e.name)
+    for s in spec.signals:
+        if s.name in elements:
+            errors.append(ModelError(f"signal '{s.name}' clashes with element '{s.name}' "
+                                     f"(at {elements[s.name].source})", source=s.source,
+                                     element=s.name))
+        claim(s.name, "signal", s, s.name)
+    for b in spec.bonds:
+        if b.name in elements:     # 'b1.e' would name both the bond and the element
+            errors.append(ModelError(f"bond '{b.name}' ({b.tail} -> {b.head}) has the name "
+                                     f"of element '{b.name}' (at {elements[b.name].source}): "
+                                     "their signals would clash; name the bond",
+                                     source=b.source, element=b.name))
+    return errors
+
+
 def _check_names(spec: ModelSpec, elements: dict) -> list[ModelError]:
     """Fields present where required, and every name in every expression defined."""
-    errors = []
+    errors = _check_namespaces(spec, elements)
     params = {p.name: p for p in spec.parameters}
     signals = {}
     for s in spec.signals:
-        if s.name in signals or s.name in params or s.name in elements:
-            errors.append(ModelError(f"duplicate name: signal '{s.name}' clashes with "
-                                     "another name", source=s.source, element=s.name))
-        signals[s.name] = s
+        signals.setdefault(s.name, s)
         target = elements.get(s.integral_of)
         if target is None:
             errors.append(ModelError(f"signal '{s.name}' names nothing: no element "

@@ -30,7 +30,7 @@ from dataclasses import asdict, dataclass, field, replace
 from .errors import ModelError, Source
 
 __all__ = ["ParameterSpec", "ElementSpec", "BondSpec", "SignalSpec", "SwitchSpec",
-           "ModelSpec", "Model", "parse_bond_text"]
+           "EfficiencySpec", "ModelSpec", "Model", "parse_bond_text"]
 
 
 @dataclass(frozen=True)
@@ -95,6 +95,27 @@ class SwitchSpec:
 
 
 @dataclass(frozen=True)
+class EfficiencySpec:
+    """The efficiency a run reports: energy into ``stored_in`` over the energy from
+    ``supplied_by`` (a source), or over the energy through the two-port ``through``
+    (e.g. the electrical side of a motor's gyrator) when that is given."""
+
+    stored_in: str
+    supplied_by: str | None = None
+    through: str | None = None
+    source: Source = Source()
+
+    @property
+    def denominator(self) -> str:
+        return self.through or self.supplied_by
+
+    def describe(self) -> str:
+        if self.through:
+            return f"energy into {self.stored_in} over the energy through {self.through}"
+        return f"energy into {self.stored_in} over the energy from {self.supplied_by}"
+
+
+@dataclass(frozen=True)
 class ModelSpec:
     """A whole model as plain, immutable data: the input of every compiler stage."""
 
@@ -106,14 +127,23 @@ class ModelSpec:
     switches: tuple[SwitchSpec, ...] = ()
     file: str = "<dsl>"
     description: str = ""
-    #: (storage, source): report energy into the storage over energy from the source
-    efficiency: tuple[str, str] | None = None
+    #: the efficiency a run reports (see :class:`EfficiencySpec`)
+    efficiency: EfficiencySpec | None = None
 
     def element(self, name: str) -> ElementSpec:
         for e in self.elements:
             if e.name == name:
                 return e
         raise KeyError(name)
+
+    def source_of(self, name: str | None) -> Source:
+        """Where ``name`` (an element, switch, parameter or signal) is defined; the
+        file alone when it is none of them."""
+        for section in (self.elements, self.switches, self.parameters, self.signals):
+            for item in section:
+                if item.name == name:
+                    return item.source
+        return Source(self.file)
 
     def parameter_values(self) -> dict[str, float | str]:
         return {p.name: p.value for p in self.parameters}
@@ -166,6 +196,7 @@ class Model:
     _bonds: list = field(default_factory=list)
     _signals: list = field(default_factory=list)
     _switches: list = field(default_factory=list)
+    _efficiency: EfficiencySpec | None = None
 
     # -- parameters --------------------------------------------------------
     def parameter(self, name: str, value: float | str, unit: str | None = None) -> str:
@@ -224,11 +255,17 @@ class Model:
         self._switches.append(SwitchSpec(name, kind, tuple(sorted(options.items()))))
         return name
 
+    def efficiency(self, stored_in: str, supplied_by: str | None = None,
+                   through: str | None = None) -> None:
+        """Report energy into ``stored_in`` over the energy from ``supplied_by`` or through
+        the two-port ``through``."""
+        self._efficiency = EfficiencySpec(stored_in, supplied_by, through)
+
     def spec(self) -> ModelSpec:
         """Freeze the declaration into a :class:`ModelSpec`."""
         return ModelSpec(self.name, tuple(self._parameters.values()), tuple(self._elements),
                          tuple(self._bonds), tuple(self._signals), tuple(self._switches),
-                         description=self.description)
+                         description=self.description, efficiency=self._efficiency)
 
 
 def _number_or_text(v):
@@ -250,6 +287,8 @@ def structure_key(spec: ModelSpec) -> str:
             item.pop("source", None)
     d.pop("file", None)
     d.pop("description", None)
+    if d.get("efficiency"):
+        d["efficiency"].pop("source", None)
     return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()
 
 

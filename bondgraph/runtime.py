@@ -1,52 +1,53 @@
-"""The numeric side of a switched model, without sympy.
+"""The numeric side of a model, without sympy.
 
-A :class:`SwitchedRuntime` holds what a simulation needs: names, the
-parameter vector (derived parameters as generated code), initial state,
-inputs, the switch schedules and the modes. It is built from a
-:class:`~bondgraph.switching.SwitchedModel` (the symbolic side) and saved in
-the mode cache next to the modes, keyed by the model's structure. A second
-run of a model with that structure loads it and its modes as generated numpy
-code: no sympy, no networkx, no derivation. A mode that is not cached yet is
-derived through the ``derive`` callable, which builds the symbolic model on
-first use.
+A :class:`Runtime` holds what a simulation needs, as generated code: names,
+the chain of derived parameters, the initial state, the inputs, the switch
+settings and the modes. It holds no numbers: every call brings the run's
+parameter vector. It is built from a :class:`~bondgraph.symbolic.SymbolicModel`
+and kept in the disk cache (:mod:`bondgraph.cache`) beside its modes, so a
+second run of a model with the same structure needs no sympy, no networkx and
+no derivation. A mode not cached yet is derived through the ``derive``
+callable, which builds the symbolic model on first use.
 
 Examples
 --------
 >>> from bondgraph.model import Model
->>> from bondgraph.switching import SwitchedModel
+>>> from bondgraph.symbolic import SymbolicModel
 >>> m = Model("rl"); m.parameters(E=1.0, R=1.0, L=1e-3, f=1e3, D=0.25)
 >>> _ = m.Se("E", "E"); _ = m.junction1("loop", switch="S"); _ = m.R("R", "R")
 >>> _ = m.I("L", "L"); _ = m.switch("S", "pwm", frequency="f", duty="D")
 >>> m.bonds("E -> loop", "loop -> R", "loop -> L")
->>> rt = SwitchedModel(m.spec()).runtime
+>>> rt = Runtime(*SymbolicModel(m.spec()).runtime_parts(), "key")
 >>> p = rt.parameter_vector({"E": 1.0, "R": 1.0, "L": 1e-3, "f": 1e3, "D": 0.25})
->>> times, states = rt.schedule(p)(0.0, 2e-3)
+>>> rt.switch_settings(p)
+[{'name': 'S', 'kind': 'pwm', 'frequency': 1000.0, 'duty': 0.25, 'phase': 0.0}]
+>>> times, states = schedule_of(rt.switch_settings(p))(0.0, 2e-3)
 >>> times.tolist(), states[:, 0].tolist()
 ([0.0, 0.00025, 0.001, 0.00125, 0.002], [True, False, True, False, True])
 """
 from __future__ import annotations
 
-import json
 import math
-import os
 import time
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
-from .cache import ModeCache, compile_source
-from .errors import ModelError, Source
-from .results import write_atomic
+from .cache import compile_source
+from .errors import DerivationError, ModelError, ModelErrors
 
-__all__ = ["SwitchedRuntime", "ModeFunctions", "assemble_mode"]
-
-_FILE = "runtime.json"
+__all__ = ["Runtime", "ModeFunctions", "schedule_of"]
 
 
 @dataclass(frozen=True)
 class ModeFunctions:
-    """Numeric functions of one mode, all of ``(t, x, u, p)`` over the global state."""
+    """Numeric functions of one mode, all of ``(t, x, u, p)`` over the global state.
+
+    ``forms(u, p)`` gives the coefficient rows over ``vech(y y^T)``, ``y = [x, 1]``,
+    of the observed signals ``form_index`` (those that are quadratic forms);
+    ``checks`` are ``(kind, element, what, fn(u, p))``.
+    """
 
     key: tuple
     energy: Callable                 # (x, p) -> total stored energy
@@ -59,25 +60,30 @@ class ModeFunctions:
     reset_affine: Callable | None    # (u, p) -> (R, r)
     observed: Callable
     observed_names: tuple
+    forms: Callable | None
+    form_index: tuple
+    checks: tuple
     derive_seconds: float
     from_cache: bool = False
 
 
-class SwitchedRuntime:
-    """Numeric model of a switched bond graph (see the module docstring).
+class Runtime:
+    """Numeric model of a bond graph (see the module docstring).
 
     Parameters
     ----------
     meta : dict
-        Names and flags (JSON-able), as written by ``SwitchedModel``.
+        Names and flags (JSON-able), as written by ``SymbolicModel.runtime_parts``.
     sources : dict
         Generated source of ``derived_<i>``, ``initial``, ``inputs`` and the
         switch options ``sw<k>_<option>``.
     structure_key : str
+    disk : DiskCache or None
+        Where modes are loaded from and stored.
     derive : callable ``key -> (sources, meta)`` for modes not cached yet
     """
 
-    def __init__(self, meta: dict, sources: dict, structure_key: str, derive=None):
+    def __init__(self, meta: dict, sources: dict, structure_key: str, disk=None, derive=None):
         self.meta, self.sources, self.structure_key = meta, sources, structure_key
         space = compile_source("\n".join(sources.values()))
         self.switch_names = tuple(meta["switch_names"])
@@ -87,59 +93,43 @@ class SwitchedRuntime:
         self.storage_names = tuple(meta["storage_names"])
         self.ledger = tuple((el, kind) for el, kind in meta["ledger"])
         self.parameter_names = tuple(meta["parameters"])
+        self.signal_names = tuple(meta["signals"])       # observed, as every mode gives them
         self.n_inputs = int(meta["n_inputs"])
         self.time_varying = bool(meta["time_varying"])
         self._derived = [(name, space[f"derived_{i}"]) for i, name in enumerate(meta["derived"])]
         self._x0, self._u = space["initial"], space["inputs"]
         self._switches = [(sw, {opt: space[fn] for opt, fn in sw["options"].items()})
                           for sw in meta["switches"]]
-        self.cache = ModeCache(structure_key)
+        self.disk = disk
         self.derive = derive
         self._modes: dict[tuple, ModeFunctions] = {}
-
-    # -- persistence ------------------------------------------------------------
-    def save(self) -> None:
-        """Write this runtime into the mode cache (atomically; failures are ignored)."""
-        if not self.cache.enabled:
-            return
-        doc = json.dumps({"key": self.structure_key, "meta": self.meta,
-                          "sources": self.sources})
-        try:
-            os.makedirs(self.cache.dir, exist_ok=True)
-            write_atomic(os.path.join(self.cache.dir, _FILE), lambda fh: fh.write(doc.encode()))
-        except OSError:
-            pass
-
-    @classmethod
-    def load(cls, structure_key: str, derive=None) -> "SwitchedRuntime | None":
-        """The cached runtime of this structure, or None."""
-        cache = ModeCache(structure_key)
-        if not cache.enabled:
-            return None
-        try:
-            with open(os.path.join(cache.dir, _FILE), encoding="utf-8") as fh:
-                doc = json.load(fh)
-            if doc.get("key") != structure_key:
-                return None
-            return cls(doc["meta"], doc["sources"], structure_key, derive)
-        except (OSError, ValueError, KeyError, TypeError, SyntaxError):
-            return None
+        self.n_derived = self.n_loaded = 0       # modes derived (sympy) / loaded from disk
 
     # -- numbers ----------------------------------------------------------------
-    def parameter_vector(self, values=None) -> np.ndarray:
-        """Numeric values (every non-derived parameter), then the derived ones in order."""
-        values = dict(values or {})
+    def parameter_vector(self, values) -> np.ndarray:
+        """The run's numbers (every non-derived parameter), then the derived ones in order.
+
+        A derived parameter that cannot be evaluated (``1/0``, ``log(0)``) is NaN here;
+        :func:`bondgraph.validate.validate` reports it by name.
+        """
+        values = dict(values)
         unknown = set(values) - set(self.parameter_names)
         if unknown:
             raise ModelError(f"no parameter named {', '.join(sorted(unknown))}")
         vals = {k: float(v) for k, v in values.items()}
-        for name, fn in self._derived:
-            if name not in values:
-                vals[name] = float(fn([vals.get(n, np.nan) for n in self.parameter_names]))
+        with np.errstate(all="ignore"):
+            for name, fn in self._derived:
+                if name not in values:
+                    try:
+                        vals[name] = float(fn([vals.get(n, np.nan)
+                                               for n in self.parameter_names]))
+                    except (ArithmeticError, ValueError, TypeError):
+                        vals[name] = math.nan
         return np.array([vals.get(n, np.nan) for n in self.parameter_names], dtype=float)
 
     def inputs(self, t, p) -> np.ndarray:
-        return np.asarray(self._u(t, p), dtype=float)[: self.n_inputs]
+        with np.errstate(all="ignore"):
+            return np.asarray(self._u(t, p), dtype=float)[: self.n_inputs]
 
     def input_samples(self, t, p) -> list:
         """Every input at the sample times ``t`` (arrays of ``t``'s shape)."""
@@ -149,29 +139,25 @@ class SwitchedRuntime:
                 for v in self._u(t, p)[: self.n_inputs]]
 
     def initial_state(self, p) -> np.ndarray:
-        x = np.asarray(self._x0(p), dtype=float)[: self.n]
+        with np.errstate(all="ignore"):
+            x = np.asarray(self._x0(p), dtype=float)[: self.n]
         return np.concatenate([x, np.zeros(len(self.ledger))])
 
-    def schedule(self, p, where=None) -> Callable:
-        """``schedule(t0, t1) -> (times, states)`` over the controlled switches.
-
-        ``where`` maps a switch name to the :class:`Source` to name in errors.
-        """
-        parts = []
-        for sw, fns in self._switches:
-            src = (where or {}).get(sw["name"]) or Source(*sw["source"])
-            if sw["kind"] == "pwm":
-                f, duty, phase = (float(fns[k](p)) for k in ("frequency", "duty", "phase"))
-                if not (f > 0 and 0.0 <= duty <= 1.0):
-                    raise ModelError(f"pwm needs frequency > 0 and 0 <= duty <= 1 "
-                                     f"(got {f:g}, {duty:g})", source=src, element=sw["name"])
-                parts.append(("pwm", 1.0 / f, duty, phase))
-            else:
-                k = sw["n_rows"]
-                times = [float(fns[f"times{i}"](p)) for i in range(k)]
-                states = [bool(fns[f"states{i}"](p)) for i in range(k)]
-                parts.append(("table", np.asarray(times), np.asarray(states)))
-        return lambda t0, t1: _merge_schedules(parts, t0, t1)
+    def switch_settings(self, p) -> list[dict]:
+        """The controlled switches' numbers: PWM frequency, duty and phase, or the table's
+        times and states (validated by :func:`bondgraph.validate.validate`)."""
+        out = []
+        with np.errstate(all="ignore"):
+            for sw, fns in self._switches:
+                d = {"name": sw["name"], "kind": sw["kind"]}
+                if sw["kind"] == "pwm":
+                    d.update({k: float(fns[k](p)) for k in ("frequency", "duty", "phase")})
+                else:
+                    k = sw["n_rows"]
+                    d["times"] = [float(fns[f"times{i}"](p)) for i in range(k)]
+                    d["states"] = [float(fns[f"states{i}"](p)) for i in range(k)]
+                out.append(d)
+        return out
 
     # -- modes ------------------------------------------------------------------
     def describe(self, key) -> str:
@@ -185,24 +171,61 @@ class SwitchedRuntime:
             hit = self._modes[key] = self._load_or_derive(key)
         return hit
 
-    @property
-    def modes_derived(self) -> int:
-        return len(self._modes)
-
     def _load_or_derive(self, key) -> ModeFunctions:
         t0 = time.perf_counter()
-        cached = self.cache.load(key)
+        cached = self.disk.load_mode(key) if self.disk is not None else None
         if cached is None:
             if self.derive is None:
-                raise ModelError(f"mode {self.describe(key)} is not derived and no symbolic "
-                                 "model is at hand")
+                raise DerivationError(f"mode {self.describe(key)} is not derived and no "
+                                      "symbolic model is at hand")
             sources, meta = self.derive(key)
-            self.cache.store(key, sources, meta)
+            self.n_derived += 1
+            if self.disk is not None:
+                self.disk.store_mode(key, sources, meta)
             space = compile_source("\n".join(sources.values()))
             funcs = {name: space[name] for name in sources}
         else:
             funcs, meta = cached
+            self.n_loaded += 1
         return assemble_mode(key, funcs, meta, time.perf_counter() - t0, cached is not None)
+
+    def check_mode(self, mf: ModeFunctions, u, p, where=None) -> None:
+        """Re-check the mode's symbolic decisions at the run's numbers ``(u, p)``.
+
+        Raises
+        ------
+        ModelErrors
+            Naming the element whose divisor is zero, whose algebraic loop is singular
+            or whose law's inverse branch does not hold at these numbers.
+        """
+        errors = []
+        for kind, element, what, fn in mf.checks:
+            with np.errstate(all="ignore"):
+                try:
+                    v = np.asarray(fn(u, p), dtype=float)
+                except (ArithmeticError, ValueError, TypeError):
+                    v = np.array([np.nan])
+            bad = _check_failure(kind, v)
+            if bad:
+                errors.append(ModelError(
+                    f"in mode {self.describe(mf.key)}: {what} {bad} at these parameter values",
+                    source=(where or {}).get(element), element=element))
+        if errors:
+            raise ModelErrors(errors)
+
+
+def _check_failure(kind, v) -> str | None:
+    if not np.all(np.isfinite(v)):
+        return "is not finite"
+    if kind == "nonzero":
+        return "is zero" if np.all(v == 0.0) else None
+    if kind == "regular":
+        k = int(round(math.sqrt(v.size)))
+        cond = np.linalg.cond(v.reshape(k, k))
+        return None if cond < 1e12 else f"is singular (condition number {cond:.3g})"
+    probes = np.array([0.1, 0.37, -0.23])
+    return None if np.all(np.abs(v) <= 1e-8 * (1 + np.abs(probes))) else \
+        "is not a real inverse"
 
 
 def assemble_mode(key, funcs, meta, seconds, from_cache) -> ModeFunctions:
@@ -242,17 +265,27 @@ def assemble_mode(key, funcs, meta, seconds, from_cache) -> ModeFunctions:
                 R[idx] = np.asarray(rows(uu, p), dtype=float).reshape(len(idx), n)
                 r[idx] = np.asarray(offs(uu, p), dtype=float)
                 return R, r
+    form_index = tuple(meta.get("forms") or ())
+    forms = None
+    if form_index:
+        nw = (n + 1) * (n + 2) // 2
+        f_f = funcs["forms"]
+
+        def forms(uu, p):
+            return np.asarray(f_f(uu, p), dtype=float).reshape(len(form_index), nw)
+    checks = tuple((kind, element, what, funcs[f"check{k}"])
+                   for k, (kind, element, what) in enumerate(meta.get("checks", ())))
     return ModeFunctions(key, funcs["energy"], funcs["rhs"], funcs["jac"], affine, quadratic,
                          guards, reset, reset_affine, funcs["observed"],
-                         tuple(meta["observed"]), seconds, from_cache)
+                         tuple(meta["observed"]), forms, form_index, checks, seconds,
+                         from_cache)
 
 
 def _edges(part, t0, t1):
     """Edge times of one controlled switch and the state from each edge on."""
-    if part[0] == "table":
-        _, times, states = part
-        return np.asarray(times, float), np.asarray(states, bool)
-    _, period, duty, phase = part
+    if part["kind"] == "table":
+        return np.asarray(part["times"], float), np.asarray(part["states"], float) != 0.0
+    period, duty, phase = 1.0 / part["frequency"], part["duty"], part["phase"]
     if duty in (0.0, 1.0):
         return np.array([-np.inf]), np.array([duty == 1.0])
     k = np.arange(math.floor((t0 - phase * period) / period) - 1,
@@ -262,12 +295,20 @@ def _edges(part, t0, t1):
     return times, np.tile([True, False], k.size)
 
 
+def schedule_of(settings) -> Callable:
+    """``schedule(t0, t1) -> (times, states)`` over the controlled switches, from validated
+    :meth:`Runtime.switch_settings`: the first entry is at ``t0`` with the state in force,
+    then every edge in ``(t0, t1]``."""
+    settings = list(settings)
+    return lambda t0, t1: _merge_schedules(settings, t0, t1)
+
+
 def _merge_schedules(parts, t0, t1):
     """Union of the edges of every controlled switch, with the joint state from each on."""
     if not parts:
         return np.array([t0]), np.zeros((1, 0), bool)
     per = [_edges(part, t0, t1) for part in parts]
-    if len(parts) == 1 and parts[0][0] == "pwm":    # one PWM: edges already sorted, unique
+    if len(parts) == 1 and parts[0]["kind"] == "pwm":    # one PWM: edges sorted, unique
         et, es = per[0]
         inside = (et > t0) & (et <= t1)
         i0 = int(np.searchsorted(et, t0, side="right")) - 1

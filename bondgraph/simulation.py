@@ -1,10 +1,11 @@
-"""Compile a model once per structure and simulate it.
+"""Simulate a model: one pipeline for every model.
 
-:func:`compile_model` caches derived equations and generated code by the
-model's *structure* (everything but the numeric parameter values), so a
-sweep over parameter values derives once. :func:`simulate` integrates with
-the solvers in :mod:`solvers` and returns a :class:`~bondgraph.results.SimResult`
-with the energy ledger.
+A model without switches is a switched model with one mode. :func:`simulate`
+compiles the structure once (:class:`~bondgraph.compiler.Compiler`), takes the
+run's numbers from the spec and ``overrides``, validates them
+(:func:`~bondgraph.validate.validate`), runs the solvers on the numeric runtime
+and assembles a :class:`~bondgraph.results.SimResult`: samples on request,
+exact window statistics of every signal, the energy ledger and the events.
 
 Examples
 --------
@@ -13,116 +14,377 @@ Examples
 >>> _ = m.Se("E", "E"); _ = m.R("R", "R"); _ = m.C("C", "C"); _ = m.junction1("j")
 >>> m.bonds("E -> j", "j -> R", "j -> C")
 >>> res = simulate(m.spec(), t_end=1.0)
->>> round(float(res["C.e"][-1]), 6)  # 1 - exp(-1)
-0.632121
->>> abs(res.ledger.residual) < 1e-8
+>>> round(float(res["C.e"][-1]), 12)                   # 1 - exp(-1)
+0.632120558829
+>>> round(res.mean("C.e"), 12)                         # exp(-1): the exact window mean
+0.367879441171
+>>> abs(res.ledger.residual) < 1e-12
 True
 """
 from __future__ import annotations
 
-import time
-from dataclasses import dataclass
+import warnings
 from typing import Mapping
 
 import numpy as np
 
 import solvers
 
-from .codegen import ModeCode, generate
-from .energy import ledger_from_samples
-from .equations import ModeEquations, derive
-from .graph import build_graph
-from .model import ModelSpec, numeric_values, structure_key
-from .results import SimResult
+from .compiler import default_compiler
+from .energy import Ledger
+from .errors import ModelError
+from .model import ModelSpec, numeric_values
+from .results import SimResult, WindowSummary
+from .validate import validate
 
-__all__ = ["CompiledModel", "compile_model", "simulate", "structure_key", "numeric_values"]
+__all__ = ["simulate", "JumpWarning", "DEFAULT_SAMPLES"]
 
-_CACHE: dict[str, "CompiledModel"] = {}
-
-
-@dataclass(frozen=True)
-class CompiledModel:
-    """Equations and code of a model (one mode when it has no switches)."""
-
-    spec: ModelSpec
-    equations: ModeEquations
-    code: ModeCode
-    compile_seconds: float
-
-    def parameter_vector(self, overrides=None):
-        """This spec's own numbers (the cache may hold another spec's), then ``overrides``."""
-        return self.code.parameter_vector({**numeric_values(self.spec), **(overrides or {})})
+DEFAULT_SAMPLES = 2001
 
 
-def compile_model(spec: ModelSpec) -> CompiledModel:
-    """Derive and generate code for ``spec``, reusing the cache for the same structure."""
-    key = structure_key(spec)
-    hit = _CACHE.get(key)
-    if hit is not None:
-        return CompiledModel(spec, hit.equations, hit.code, 0.0)
-    t0 = time.perf_counter()
-    eq = derive(build_graph(spec))
-    code = generate(eq)
-    compiled = CompiledModel(spec, eq, code, time.perf_counter() - t0)
-    _CACHE[key] = compiled
-    return compiled
+class JumpWarning(UserWarning):
+    """A mode change forced a storage's state to jump; its energy was booked as lost."""
+
+
+def _pair(i, j, n1):
+    """Index of ``y_i y_j`` (``i <= j``) in ``vech(y y^T)``, row by row."""
+    return i * n1 - i * (i - 1) // 2 + (j - i)
+
+
+class _Run:
+    """One run's numbers on a runtime: the solver-facing system, the signals, and what is
+    needed to evaluate them (also for re-runs over other windows)."""
+
+    def __init__(self, spec, runtime, p, signals):
+        self.spec, self.rt, self.p = spec, runtime, p
+        rt = runtime
+        self.n, self.m = rt.n, len(rt.ledger)
+        self.u0 = rt.inputs(0.0, p)
+        self.where = {e.name: e.source for e in spec.elements}
+        self.energy_names = tuple(f"E[{el}]" for el, _ in rt.ledger)
+        known = rt.state_names + rt.signal_names
+        if signals is None:
+            chosen = list(known)
+        else:
+            chosen = list(dict.fromkeys(signals))
+            bad = [s for s in chosen if s not in known and s not in self.energy_names]
+            if bad:
+                raise ModelError(f"--signals: no signal {', '.join(map(repr, bad))} (signals "
+                                 "are states, '<element>.e|f|p|E', '<bond>.e|f'; see "
+                                 "'bg equations --format json')", source=spec.source_of(None))
+        eff = spec.efficiency
+        self.stat_names = [s for s in chosen if s in known]
+        if eff is not None and eff.through and f"{eff.through}.p" not in self.stat_names:
+            self.stat_names.append(f"{eff.through}.p")
+        self.sample_names = chosen if signals is not None else \
+            list(known) + list(self.energy_names)
+        self._state_index = {s: i for i, s in enumerate(rt.state_names)}
+        self._obs_index = {s: i for i, s in enumerate(rt.signal_names)}
+        self.checked: set = set()
+        self.system = self._system()
+
+    # -- the solver-facing system --------------------------------------------------
+    def _system(self) -> solvers.HybridSystem:
+        rt, p, n, m = self.rt, self.p, self.n, self.m
+        N = n + m
+        u0 = self.u0
+        u_at = (lambda t: rt.inputs(t, p)) if rt.time_varying else (lambda t: u0)
+
+        def mode(key):
+            mf = rt.mode(key)
+            if key not in self.checked:
+                rt.check_mode(mf, u0, p, self.where)
+                self.checked.add(key)
+            guards = []
+            for i, direction, fun, grad, d, name in mf.guards:
+                c = None if grad is None else np.asarray(grad(u0, p), float).reshape(n)
+                guards.append(solvers.Guard(
+                    i, (lambda t, x, fun=fun: float(fun(t, x[:n], u_at(t), p))), direction,
+                    c=c, d=0.0 if d is None else float(d(u0, p)), name=name))
+            affine = None
+            if mf.affine is not None:
+                A, b = mf.affine(u0, p)
+                affine = (np.asarray(A, float).reshape(n, n), np.asarray(b, float).reshape(n))
+            return solvers.Mode(
+                key,
+                lambda t, x, f=mf.rhs: np.asarray(f(t, x[:n], u_at(t), p), float).ravel(),
+                lambda t, x, f=mf.jac: np.asarray(f(t, x[:n], u_at(t), p), float).reshape(N, N),
+                tuple(guards), affine=affine,
+                quadratic=None if mf.quadratic is None else mf.quadratic(u0, p),
+                forms=self._forms(mf) if affine is not None else None,
+                observe=lambda t, X, mf=mf: self.evaluate(mf, t, X, self.stat_names))
+
+        def reset(old, new, t, x):
+            mf = rt.mode(new)
+            return x if mf.reset is None else mf.reset(x, u_at(t), p, t)
+
+        def reset_affine(old, new):
+            mf = rt.mode(new)
+            if mf.reset is None:
+                return None
+            if mf.reset_affine is None:
+                raise ModelError(f"the state reset entering mode {rt.describe(new)} is not "
+                                 "affine")
+            R, r = mf.reset_affine(u0, p)
+            RR, rr = np.eye(N), np.zeros(N)
+            RR[:n, :n], rr[:n] = R, r
+            return RR, rr
+
+        from .runtime import schedule_of
+        return solvers.HybridSystem(n_states=N, n_dynamic=n, controlled=list(rt.controlled),
+                                    mode=mode, schedule=schedule_of(rt.switch_settings(p)),
+                                    reset=reset, reset_affine=reset_affine,
+                                    switch_names=list(rt.switch_names),
+                                    n_signals=len(self.stat_names))
+
+    def _forms(self, mf):
+        """The statistics' signals in mode ``mf`` as rows over ``vech(y y^T)``, or None if
+        one of them is not a quadratic form of the state there."""
+        n1 = self.n + 1
+        nw = n1 * (n1 + 1) // 2
+        rows = np.zeros((len(self.stat_names), nw))
+        have = {j: r for r, j in enumerate(mf.form_index)}
+        F = mf.forms(self.u0, self.p) if mf.forms is not None else None
+        for k, name in enumerate(self.stat_names):
+            if name in self._state_index:
+                rows[k, _pair(self._state_index[name], self.n, n1)] = 1.0
+                continue
+            r = have.get(self._obs_index[name])
+            if r is None:
+                return None
+            rows[k] = F[r]
+        return rows
+
+    def evaluate(self, mf, t, X, names) -> np.ndarray:
+        """``names`` (states, observed signals, energy integrals) at times ``t`` and full
+        states ``X`` (columns), all in mode ``mf``."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        X = np.asarray(X, dtype=float).reshape(self.n + self.m, t.size)
+        vals = None
+        out = np.empty((len(names), t.size))
+        for k, name in enumerate(names):
+            if name in self._state_index:
+                out[k] = X[self._state_index[name]]
+            elif name in self._obs_index:
+                if vals is None:
+                    with np.errstate(all="ignore"):
+                        vals = mf.observed(t, X[:self.n], self.rt.input_samples(t, self.p),
+                                           self.p)
+                out[k] = np.broadcast_to(np.asarray(vals[self._obs_index[name]], float),
+                                         t.shape)
+            else:
+                out[k] = X[self.n + self.energy_names.index(name)]
+        return out
+
+    def storage_energies(self, key, t, x) -> dict[str, float]:
+        names = [f"{s}.E" for s in self.rt.storage_names]
+        vals = self.evaluate(self.rt.mode(key), [t], x, names)[:, 0]
+        return dict(zip(self.rt.storage_names, vals.tolist()))
+
+    def ledger(self, t0, x0, key0, t1, x1, key1, resets, include_end) -> Ledger:
+        """The ledger between two states: integrals from the energy columns, storage from
+        the energies in the modes the states were reached in, jumps from ``resets``
+        (those at ``t0 <= t < t1``, and at ``t1`` too with ``include_end``)."""
+        n = self.n
+        sup, dis = {}, {}
+        for k, (el, kind) in enumerate(self.rt.ledger):
+            (sup if kind == "supplied" else dis)[el] = float(x1[n + k] - x0[n + k])
+        e0 = self.storage_energies(key0, t0, x0)
+        e1 = self.storage_energies(key1, t1, x1)
+        stored = {k: e1[k] - e0[k] for k in e0}
+        return Ledger(float(t0), float(t1), sup, dis, stored,
+                      self.jumps(resets, t0, t1, include_end))
+
+    def jumps(self, resets, t0, t1, include_end) -> dict[str, float]:
+        """Stored energy removed by the resets in the window, per transition label."""
+        acc: dict[str, float] = {}
+        for rec in resets:
+            if not (t0 <= rec.t < t1 or (include_end and rec.t == t1)):
+                continue
+            H = self.rt.mode(rec.new_key).energy
+            lost = float(H(rec.x_before[:self.n], self.p) - H(rec.x_after[:self.n], self.p))
+            changed = [name for name, a, b in zip(self.rt.switch_names, rec.old_key,
+                                                  rec.new_key) if a != b]
+            label = "jump[" + ",".join(changed) + "]"
+            acc[label] = acc.get(label, 0.0) + lost
+        return acc
+
+    # -- one engine run ------------------------------------------------------------------
+    def solve(self, t_span, x0, key0=None, *, t_eval=None, window=None, engine="auto",
+              method="Radau", rtol=1e-9, atol=1e-11, max_step=np.inf):
+        return solvers.simulate_hybrid(self.system, t_span, x0, key0, engine=engine,
+                                       method=method, rtol=rtol, atol=atol, max_step=max_step,
+                                       t_eval=t_eval, window=window)
+
+    def window_summary(self, out, window, t_end) -> WindowSummary | None:
+        """Statistics and ledger of ``window`` from an engine result (None if it failed)."""
+        if out.window_stats is None or out.window_states is None:
+            return None
+        ws = out.window_stats
+        x0, m0, x1, m1 = out.window_states
+        dt = window[1] - window[0]
+        names = self.stat_names
+        with np.errstate(all="ignore"):
+            rms = np.sqrt(np.maximum(ws.integral_sq, 0.0) / dt)
+        led = self.ledger(window[0], x0, out.modes[m0], window[1], x1, out.modes[m1],
+                          out.resets, include_end=False)
+        return WindowSummary(window=(float(window[0]), float(window[1])),
+                             mean=dict(zip(names, (ws.integral / dt).tolist())),
+                             rms=dict(zip(names, rms.tolist())),
+                             min=dict(zip(names, ws.min.tolist())),
+                             max=dict(zip(names, ws.max.tolist())),
+                             t_min=dict(zip(names, ws.t_min.tolist())),
+                             t_max=dict(zip(names, ws.t_max.tolist())),
+                             error=dict(zip(names, (ws.error / dt).tolist())), ledger=led,
+                             integral=dict(zip(names, ws.integral.tolist())))
+
+
+def _sample_times(t0, t_end, samples, dt):
+    if dt is not None:
+        dt = float(dt)
+        if not (np.isfinite(dt) and dt > 0):
+            raise ModelError(f"--dt {dt:g}: the sample step must be finite and > 0")
+        k = int(np.floor((t_end - t0) / dt * (1 + 1e-12)))
+        t = t0 + dt * np.arange(k + 1)
+        return t if t[-1] == t_end else np.append(t, t_end)
+    if samples == "events":
+        return None
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
+        raise ModelError(f"--samples {samples!r}: expected an integer >= 2 or 'events'")
+    return np.linspace(t0, t_end, int(samples))
 
 
 def simulate(spec: ModelSpec, t_end: float, *, overrides: Mapping[str, float] | None = None,
-             window=None, method: str = "Radau", rtol: float = 1e-9, atol: float = 1e-11,
-             n_samples: int | None = 2001, max_step: float = np.inf,
-             solver: str = "auto") -> SimResult:
-    """Integrate ``spec`` from its initial values over ``[0, t_end]``.
+             window=None, samples=DEFAULT_SAMPLES, dt: float | None = None, signals=None,
+             solver: str = "auto", method: str = "Radau", rtol: float = 1e-9,
+             atol: float = 1e-11, max_step: float = np.inf, compiler=None) -> SimResult:
+    """Simulate ``spec`` from its initial values over ``[0, t_end]``.
 
     Parameters
     ----------
     spec : ModelSpec
     t_end : float
     overrides : parameter values replacing the model's, optional
-    window : (t0, t1), optional; its ends are added to the samples
-    method : ``"Radau"``, ``"BDF"`` or ``"LSODA"``
-    rtol, atol : solver tolerances
-    n_samples : number of evenly spaced output samples (switched models: None samples
-        every switching interval)
-    solver : ``"auto"``, ``"exact"`` or ``"stiff"``; models with switches only
+    window : (t0, t1), optional
+        Window of the statistics, the ledger and the efficiency in the summary (default
+        the whole run). Any other window is available afterwards
+        (:meth:`SimResult.mean` and friends), at the cost of a re-run over it.
+    samples : int or "events"
+        Output samples: an even grid of ``samples`` points, or ``"events"``: every
+        interval end and mode change (pre- and post-event samples, tagged in
+        ``SimResult.side``). Values are exact, in the mode in force.
+    dt : float, optional
+        A fixed sample step instead (``t_end`` is always a sample).
+    signals : sequence of str, optional
+        Limit what is evaluated and sampled (default every state, signal and energy
+        integral).
+    solver : ``"auto"``, ``"exact"`` or ``"stiff"``
+        ``auto`` runs the exact piecewise-affine engine when every mode reached is affine.
+    method, rtol, atol, max_step : the stiff engine's integrator and tolerances
 
     Returns
     -------
     SimResult
+
+    Raises
+    ------
+    ModelError
+        For bad input (unknown parameter, non-finite value, bad schedule or window...),
+        naming the parameter or element, before anything is integrated.
     """
-    if spec.switches:
-        from .hybrid import simulate_switched
-        return simulate_switched(spec, t_end, overrides=overrides, window=window,
-                                 solver=solver, method=method, rtol=rtol, atol=atol,
-                                 n_samples=n_samples, max_step=max_step)
-    compiled = compile_model(spec)
-    code = compiled.code
-    p = compiled.parameter_vector(overrides)
-    x0 = code.initial_state(p)
-    t_eval = np.linspace(0.0, float(t_end), int(n_samples))
-    if window is not None:
-        t_eval = np.union1d(t_eval, np.clip(np.asarray(window, float), 0.0, t_end))
-    fun = lambda t, x: code.rhs(t, x, code.inputs(t, p), p)  # noqa: E731
-    jac = lambda t, x: code.jac(t, x, code.inputs(t, p), p)  # noqa: E731
-    sol = solvers.integrate(fun, jac, (0.0, float(t_end)), x0, method=method, rtol=rtol, atol=atol,
-                    t_eval=t_eval, max_step=max_step)
-    return _result(compiled, p, sol.t, sol.y, {
-        "steps": int(sol.nsteps), "nfev": int(sol.nfev), "njev": int(sol.njev),
-        "nlu": int(sol.nlu), "compile_seconds": compiled.compile_seconds,
-        "solve_seconds": float(sol.solve_seconds), "method": method,
-    }, sol.success, sol.status, sol.message)
+    if solver not in ("auto", "exact", "stiff"):
+        raise ModelError(f"solver must be 'auto', 'exact' or 'stiff', not {solver!r}")
+    compiled = (compiler or default_compiler()).compile(spec)
+    rt = compiled.runtime
+    values = {**numeric_values(spec), **dict(overrides or {})}
+    if overrides:
+        spec.with_parameters(overrides)              # names and types, located errors
+    p = rt.parameter_vector(values)
+    x0 = rt.initial_state(p)
+    t_end = float(t_end)
+    validate(spec, dict(zip(rt.parameter_names, p.tolist())), switches=rt.switch_settings(p),
+             initial=x0[:rt.n], state_names=rt.state_names, t_end=t_end, window=window)
+    win = (0.0, t_end) if window is None else (float(window[0]), float(window[1]))
+    run = _Run(spec, rt, p, signals)
+    t_eval = _sample_times(0.0, t_end, samples, dt)
+    derived0, loaded0 = rt.n_derived, rt.n_loaded
+    out = run.solve((0.0, t_end), x0, t_eval=t_eval, window=win, engine=solver, method=method,
+                    rtol=rtol, atol=atol, max_step=max_step)
+    return _result(run, out, win, t_end, t_eval is None, compiled.compile_seconds,
+                   rt.n_derived - derived0, rt.n_loaded - loaded0,
+                   dict(solver=solver, method=method, rtol=rtol, atol=atol, max_step=max_step))
 
 
-def _result(compiled, p, t, X, stats, success=True, status=0, message="", mode=None,
-            jumps=None):
-    code = compiled.code
-    signals = {name: X[i] for i, name in enumerate(code.state_names)}
-    signals.update(code.observe(t, X, p))
-    integrals = {el: (kind, X[code.n_states + k]) for k, (el, kind) in enumerate(code.ledger)}
-    stored = {name: signals[f"{name}.E"] for name in code.equations.storages}
+def _result(run, out, win, t_end, events_sampling, compile_seconds, n_derived, n_loaded,
+            options) -> SimResult:
+    rt = run.rt
+    t = out.t
+    side = np.zeros(t.size, dtype=np.int8)
+    if events_sampling and t.size > 1:
+        same = t[1:] == t[:-1]
+        side[:-1][same], side[1:][same] = -1, 1
+    signals = {}
+    if t.size:
+        for k, key in enumerate(out.modes):
+            sel = np.nonzero(out.mode_index == k)[0]
+            if sel.size == 0:
+                continue
+            vals = run.evaluate(rt.mode(key), t[sel], out.x[:, sel], run.sample_names)
+            for name, v in zip(run.sample_names, vals):
+                signals.setdefault(name, np.full(t.shape, np.nan))[sel] = v
+    success, status, message = bool(out.success), int(out.status), str(out.message)
+    summary = run.window_summary(out, win, t_end) if success else None
+    final = {}
+    ledger = None
+    if out.x_final is not None and out.mode_final is not None and out.mode_final >= 0:
+        key_f = out.modes[out.mode_final]
+        vals = run.evaluate(rt.mode(key_f), [out.t_final], out.x_final, run.sample_names)
+        final = dict(zip(run.sample_names, vals[:, 0].tolist()))
+        if success and summary is not None and win == (0.0, t_end):
+            ledger = summary.ledger
+        elif success and t.size:
+            x_start = out.x[:, 0] if t[0] == 0.0 else None
+            if x_start is not None:
+                ledger = run.ledger(0.0, x_start, out.modes[out.mode_index[0]], out.t_final,
+                                    out.x_final, key_f, out.resets, include_end=True)
+    if success:
+        bad = _non_finite(final, summary, ledger)
+        if bad:
+            success, status = False, -1
+            message = (f"non-finite result: {', '.join(bad[:5])}"
+                       f"{' ...' if len(bad) > 5 else ''} (mode at the end: "
+                       f"{rt.describe(out.modes[out.mode_final])}, t={out.t_final:.17g})")
+    if ledger is not None:
+        total = sum(ledger.jumps.values())
+        scale = max(1.0, float(np.max(np.abs(out.x_final[:rt.n]))) if rt.n else 1.0)
+        if ledger.jumps and abs(total) > 1e-12 * scale:
+            warnings.warn(f"{len(out.resets)} state jump(s) at mode changes removed "
+                          f"{total:.6g} J of stored energy (booked under ledger 'jumps')",
+                          JumpWarning, stacklevel=3)
+    stats = {"engine": out.engine, "steps": int(out.nsteps), "nfev": int(out.nfev),
+             "njev": int(out.njev), "n_mode_switches": int(out.n_mode_switches),
+             "n_events_located": int(out.n_events_located), "n_modes": len(out.modes),
+             "n_modes_derived": int(n_derived), "n_modes_loaded": int(n_loaded),
+             "n_resets": len(out.resets),
+             "modes": [{"mode": rt.describe(k), "affine": rt.mode(k).affine is not None,
+                        "from_cache": rt.mode(k).from_cache} for k in out.modes],
+             "compile_seconds": compile_seconds + out.derive_seconds,
+             "solve_seconds": float(out.solve_seconds)}
+    return SimResult(t=t, signals=signals, side=side, mode_index=np.asarray(out.mode_index),
+                     modes=list(out.modes), ledger=ledger, stats=stats, success=success,
+                     status=status, message=message, window_summary=summary, final=final,
+                     events=out.events, resets=out.resets, efficiency_spec=run.spec.efficiency,
+                     run=run, options=options, t_end=t_end, states=out.x)
 
-    def ledger_fn(window=None):
-        return ledger_from_samples(t, integrals, stored, window, jumps)
 
-    return SimResult(t, signals, ledger_fn(), stats, success, status, message, mode,
-                     ledger_fn, compiled.spec.efficiency)
+def _non_finite(final, summary, ledger) -> list[str]:
+    bad = [f"final {k}" for k, v in final.items() if not np.isfinite(v)]
+    if summary is not None:
+        for what in ("mean", "min", "max"):
+            bad += [f"{what} {k}" for k, v in getattr(summary, what).items()
+                    if not np.isfinite(v)]
+        bad += [f"rms {k}" for k, v in summary.rms.items() if np.isinf(v)]
+    if ledger is not None:
+        for part in (ledger.supplied, ledger.dissipated, ledger.stored, ledger.jumps):
+            bad += [f"energy {k}" for k, v in part.items() if not np.isfinite(v)]
+    return bad

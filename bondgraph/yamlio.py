@@ -31,7 +31,7 @@ import os
 import yaml
 
 from .errors import ModelError, ModelErrors, Source
-from .model import (BondSpec, ElementSpec, ModelSpec, ParameterSpec, SignalSpec,
+from .model import (BondSpec, EfficiencySpec, ElementSpec, ModelSpec, ParameterSpec, SignalSpec,
                     SwitchSpec, parse_bond_text)
 
 __all__ = ["load", "loads", "FORMAT_VERSION"]
@@ -147,11 +147,14 @@ class _Reader:
             return None
         f = {k: v.value for k, _, v in self.mapping(node, "efficiency")
              if isinstance(v, yaml.ScalarNode)}
-        if set(f) != {"stored_in", "supplied_by"}:
-            self.fail("efficiency needs exactly 'stored_in: <storage>' and "
-                      "'supplied_by: <source>'", node)
+        keys = set(f)
+        if "stored_in" not in keys or len(keys & {"supplied_by", "through"}) != 1 or \
+                keys - {"stored_in", "supplied_by", "through"}:
+            self.fail("efficiency needs 'stored_in: <storage>' and one of "
+                      "'supplied_by: <source>' or 'through: <two-port>'", node)
             return None
-        return (f["stored_in"], f["supplied_by"])
+        return EfficiencySpec(f["stored_in"], f.get("supplied_by"), f.get("through"),
+                              self.src(node))
 
     def parameters(self, node) -> dict:
         out = {}

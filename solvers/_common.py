@@ -47,6 +47,14 @@ def switch_label(system, i):
     return f"switch {i}"
 
 
+def switches_state(system, mask):
+    """``"{Q=on, D1=off}"`` (or by index) for a key mask."""
+    n = int(np.size(system.controlled))
+    names = getattr(system, "switch_names", None) or [str(i) for i in range(n)]
+    return "{" + ", ".join(f"{names[i]}={'on' if (int(mask) >> i) & 1 else 'off'}"
+                           for i in range(n)) + "}"
+
+
 def switches_text(system, mask):
     idx = [i for i in range(MAX_SWITCHES + 1) if (int(mask) >> i) & 1]
     return ", ".join(switch_label(system, i) for i in idx) if idx else "none"

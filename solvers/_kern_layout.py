@@ -1,5 +1,5 @@
 """Memory layout of the exact engine: everything the hot loop touches lives in
-one float64 array ``F`` and one int64 array ``I``.
+one float64 array ``F`` and one int64 array ``I``, laid out from the tables below.
 
 Why: numba reference-counts every array handed to a function (atomically),
 and the per-interval work is only a few hundred flops, so passing a dozen
@@ -8,29 +8,25 @@ With two arrays, seen as raw pointers inside the kernel
 (:func:`solvers._kern_math.raw`: no owner, no negative-index fix-up), the
 bookkeeping is gone.
 
-``I`` starts with fixed slots (state, parameters, dimensions, offsets);
-``F`` with the float state. Then come work vectors and the tables:
+Each table names its slots in order; the module defines ``I_<NAME>`` (int
+slots: the kernel's state, its parameters, the dimensions, and the offsets
+of every section and row field) and ``F_<NAME>`` (float slots), so no
+offset is ever written by hand. :class:`Layout` computes the offsets for
+given sizes and ``dump`` prints a filled ``F``/``I`` by name, for debugging.
 
-* mode ``mi``: floats at ``I[I_FMF] + mi * I[I_LF]`` -- ``M`` (n1 x n1, row
-  major, at +OM), the generator ``G`` of ``[vech(y y^T), E]`` (nb x nb, +OG),
-  the fastest oscillation (+OOM), ``||M||_1`` (+ONM), ``||G||_1`` (+ONG), the
-  power of two ``alpha`` the integrand rows of ``G`` are scaled by (+OAL: the
-  ``E`` part of ``[w, E]`` propagated with this ``G`` is ``alpha E``),
-  ``||K||_1`` of its products' block (+ONK), the number of nonzero rows of ``M``
-  (+ORK), then per guard ``j`` at
-  ``+OGD + j*GS``: ``G0 = [c, d]``, ``G1 = G0 M``, ``G2 = G1 M``, ``|G0|``,
-  ``|G0||M|`` (n1 each), a flag, 1 if the guard moves in the mode
-  (``G1 != 0``), and ``sum_{i<n} |c_i|``; ints at
-  ``I[I_IMI] + mi * I[I_LI]``: ``[key, n_guards, dir_0, switch_0, ...]``.
-* cache slot ``(mi, s)``: floats at ``I[I_FCF] + (mi*S + s) * I[I_LC]`` --
-  ``h``, ``expm(M h/nsub)`` (+CPS) and ``expm(M h)`` (+CPH) in increment form
-  (``S`` then the row flags ``f``, ``exp @ y = f * y + S @ y``: see
-  :func:`solvers._linalg.expm2_inc_nb`), ``expm(G h/nsub)`` (+CPG), energy rows
-  of ``expm(G h)`` (+CPE, by column: ``[p * m + r]``); ints at
-  ``I[I_ICI] + mi * (2 + S)``: ``[count, next, nsub_0, ...]``.
-* reset ``ri``: floats ``[R (N x N), r (N)]`` at ``I[I_FRF] + ri * (N*N + N)``,
-  ints ``[old key, new key, is_identity, k, rows...]`` at ``I[I_IRI] + ri * I[I_LRI]``
-  (``rows[:k]``: the rows of ``[R, r]`` that are not identity rows, ascending).
+Sections (dimensions: ``n`` states, ``m`` energy integrals, ``N = n + m``,
+``n1 = n + 1``, ``nw = n1 (n1 + 1) / 2`` products ``vech(y y^T)`` of ``y = [x, 1]``,
+``nb = nw + m``, ``nw4`` products of degree 4 of ``y``, ``kt`` tracked signals,
+``g`` guards per mode):
+
+* mode ``mi``: floats at ``I[I_FMF] + mi * I[I_LF]`` (fields ``MODE_ROW``), ints at
+  ``I[I_IMI] + mi * I[I_LI]``: ``[key, n_guards, dir_0, switch_0, ..., n_tracked]``;
+* cache slot ``(mi, s)``: floats at ``I[I_FCF] + (mi*S + s) * I[I_LC]`` (``CACHE_ROW``),
+  ints at ``I[I_ICI] + mi * (2 + S)``: ``[count, next, nsub_0, ...]``;
+* statistics of mode ``mi`` over the window: floats at ``I[I_FST] + mi * I[I_LST]``
+  (``STATS_ROW``);
+* reset ``ri``: floats ``[R (N x N), r (N)]`` at ``I[I_FRF] + ri * (N*N + N)``, ints
+  ``[old key, new key, is_identity, k, rows...]`` at ``I[I_IRI] + ri * I[I_LRI]``.
 
 Examples
 --------
@@ -38,128 +34,244 @@ Examples
 >>> F, I = lay.allocate()
 >>> int(I[I_N]), int(I[I_NB]), F.size == lay.nf
 (2, 7, True)
+>>> "I_OTR" in dump(F, I)
+True
 """
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 
-# ---- fixed int slots: kernel state ----
-(I_MODE, I_K, I_PEND, I_PEND_SW, I_PEND_OLD, I_PEND_FORCED, I_NEED_A, I_NEED_B, I_NEED_C,
- I_NS, I_NE, I_NR, I_NLOC, I_NSW, I_NSTEPS, I_NEXPM, I_HITS, I_TEV, I_ZPOS, I_ZCNT, I_FULL,
- I_NMODES, I_NRES, I_FINAL) = range(24)
-# parameters
-I_CTRL, I_AUTO, I_NSUBMIN, I_MAXEV, I_USETEV, I_RESETMODE = range(24, 30)
-# dimensions
-I_N, I_M, I_N1, I_NW, I_NB, I_GMAX, I_W, I_S = range(30, 38)
-# offsets inside a mode row / cache row, row lengths
-I_OM, I_OG, I_OOM, I_ONM, I_ONG, I_OGD, I_GS, I_LF = range(38, 46)
-I_CPS, I_CPH, I_CPG, I_CPE, I_LC, I_LI, I_LCI = range(46, 53)
-# section bases in F
-(I_FX, I_FXP, I_FXQ, I_FXC, I_FZ, I_FY0, I_FYA, I_FYB, I_FYBUF, I_FYS, I_FWV, I_FWV2, I_FW1,
- I_FW2, I_FS0, I_FS1, I_FS2, I_FS3, I_FTH, I_FSA, I_FDA, I_FMF, I_FCF, I_FRF) = range(53, 77)
-# section bases in I
-I_IINFO, I_ICNT, I_IVIS, I_IBITS, I_IMI, I_ICI, I_IRI = range(77, 84)
-# more: mode-row offsets of alpha (OAL) and ||K||_1 (ONK); F sections: running max |x|
-# (FXS, n), per-guard noise floors (FFL, gmax), state noise at the last event (FSG, n),
-# compensation of the state sums (FCMP, N), a guard's Taylor coefficients (FPC), the
-# Taylor vectors of y on a crossing's sub-step (FPV); state: FRESH = 1 when F[I_FSA:]
-# holds the guard values of the mode's selection at the current state, PVK = number of
-# Taylor vectors at FPV (0: none; F_PVA is their sub-step start)
-I_OAL, I_FXS, I_FFL, I_FSG, I_FCMP, I_ONK, I_FPC, I_FRESH, I_FPV, I_PVK = range(84, 94)
-# mode-row offset of the number of nonzero rows of M (ORK, a bound on its rank)
-I_ORK = 94
-# length of a reset's int entry (LRI)
-I_LRI = 95
-N_IHEAD = 96
+# ---- int slots: (name, what it holds) ----
+INT_SLOTS = (
+    # kernel state
+    ("MODE", "index of the mode in force"), ("K", "next schedule entry"),
+    ("PEND", "pending event kind (P_*)"), ("PEND_SW", "switch of the pending event"),
+    ("PEND_OLD", "mode index before the pending event"),
+    ("PEND_FORCED", "key the pending event forces"), ("NEED_A", "request argument"),
+    ("NEED_B", "request argument"), ("NEED_C", "request argument"), ("NS", "samples written"),
+    ("NE", "events written"), ("NR", "resets written"), ("NLOC", "guard crossings located"),
+    ("NSW", "mode switches"), ("NSTEPS", "propagation steps"), ("NEXPM", "exponentials"),
+    ("HITS", "propagator cache hits"), ("TEV", "next t_eval point"),
+    ("ZPOS", "chattering ring position"), ("ZCNT", "events in the ring"),
+    ("FULL", "1: the interval starts at a schedule entry (cacheable)"),
+    ("NMODES", "modes in the table"), ("NRES", "resets in the table"),
+    ("FINAL", "1: the final sample is written"),
+    ("FRESH", "1: F[I_FSA:] holds the guard values of the selection at the current state"),
+    ("PVK", "Taylor vectors at FPV (0: none; F_PVA is their sub-step start)"),
+    ("SNAP", "bit 1: window-start snapshot taken, bit 2: window-end snapshot taken"),
+    ("SNAPM0", "mode index at the window-start snapshot"),
+    ("SNAPM1", "mode index at the window-end snapshot"),
+    ("TRK", "mode whose tracked signals were last evaluated at the current state (-1: none)"),
+    # parameters
+    ("CTRL", "mask of the controlled switches"), ("AUTO", "mask of the autonomous switches"),
+    ("NSUBMIN", "sub-steps of a scan"), ("MAXEV", "max events"),
+    ("USETEV", "1: sample at t_eval, 0: at interval ends and events"),
+    ("RESETMODE", "1: resets exist"), ("STATS", "1: window statistics"),
+    # dimensions and row lengths
+    ("N", "states n"), ("M", "energy integrals m"), ("N1", "n + 1"), ("NW", "products nw"),
+    ("NB", "nw + m"), ("GMAX", "guards per mode"), ("W", "work vector length"),
+    ("S", "cache slots per mode"), ("NW4", "degree-4 products (0: none)"),
+    ("KT", "tracked signals per mode"), ("LF", "mode row length"),
+    ("LI", "int mode row length"), ("LC", "cache row length"), ("LCI", "int cache row length"),
+    ("LST", "stats row length"), ("GS", "guard block length"),
+    ("LRI", "int reset entry length"),
+)
+# ---- float slots ----
+FLOAT_SLOTS = (
+    ("T", "time"), ("TPEND", "time of the pending event"), ("TEND", "end of the run"),
+    ("MAXSTEP", "longest interval"), ("REL", "relative guard tolerance"),
+    ("ATOL", "absolute guard tolerance (kept for the record: guards are scale-aware)"),
+    ("ZWIN", "chattering window"), ("RELX", "state noise per unit of its running max |x|"),
+    ("DT", "time resolution"), ("PVA", "sub-step start of the Taylor vectors"),
+    ("WA", "window start"), ("WB", "window end"),
+)
+# ---- fields of a mode row (floats): (name, what, size) ----
+MODE_ROW = (
+    ("OM", "M = [[A, b], [0, 0]], row major", lambda d: d.n1 * d.n1),
+    ("OG", "generator G of [vech(y y^T), E], integrand rows scaled by alpha",
+     lambda d: d.nb * d.nb),
+    ("OOM", "fastest oscillation of A", lambda d: 1), ("ONM", "||M||_1", lambda d: 1),
+    ("ONG", "||G||_1", lambda d: 1),
+    ("OAL", "alpha: the E part of [w, E] propagated with G is alpha E", lambda d: 1),
+    ("ONK", "||K||_1 of the products' block of G", lambda d: 1),
+    ("ORK", "number of nonzero rows of M (>= its rank)", lambda d: 1),
+    ("OLAM", "largest |eigenvalue| of A", lambda d: 1),
+    ("OK2", "generator of the products, balanced: Dw^-1 K Dw", lambda d: d.nw * d.nw),
+    ("ONK2", "its 1-norm", lambda d: 1),
+    ("OD2", "the products' balancing scales Dw", lambda d: d.nw),
+    ("OK4", "generator of the degree-4 products, balanced", lambda d: d.nw4 * d.nw4),
+    ("ONK4", "its 1-norm", lambda d: 1),
+    ("OD4", "their balancing scales", lambda d: d.nw4),
+    ("OTR", "tracked signals: rows over vech(y y^T)", lambda d: d.kt * d.nw),
+    ("OTD", "their time derivatives in the mode, rows over vech(y y^T)",
+     lambda d: d.kt * d.nw),
+    ("OGD", "guards: [G0, G1, G2, |G0|, |G0||M|, moves, sum |c_i|] each",
+     lambda d: d.g * d.gs),
+)
+# ---- fields of a cache row (floats) ----
+CACHE_ROW = (
+    ("CH", "interval length h", lambda d: 1),
+    ("CPS", "expm(M h/nsub), increment form (S then row flags)",
+     lambda d: d.n1 * d.n1 + d.n1),
+    ("CPH", "expm(M h), increment form", lambda d: d.n1 * d.n1 + d.n1),
+    ("CPG", "expm(G h/nsub)", lambda d: d.nb * d.nb),
+    ("CPE", "energy rows of expm(G h), unscaled, by column ([p * m + r])",
+     lambda d: d.m * d.nw),
+    ("CA1", "window: sum of vech(y0 y0^T) over the intervals of the slot, then its "
+            "compensation", lambda d: 2 * d.nw),
+    ("CA4", "window: sum of the degree-4 products of y0, then its compensation",
+     lambda d: 2 * d.nw4),
+)
+# ---- fields of a statistics row (floats, one per mode) ----
+STATS_ROW = (
+    ("SM1", "window integral of vech(y y^T) in the mode, then its compensation",
+     lambda d: 2 * d.nw),
+    ("SM4", "window integral of the degree-4 products, then its compensation",
+     lambda d: 2 * d.nw4),
+    ("SMIN", "min of each tracked signal", lambda d: d.kt),
+    ("SMAX", "max of each tracked signal", lambda d: d.kt),
+    ("STMIN", "time of the min", lambda d: d.kt), ("STMAX", "time of the max", lambda d: d.kt),
+    ("STF", "first time in the mode within the window (NaN: not yet)", lambda d: 1),
+)
+# ---- float sections, in order ----
+F_SECTIONS = (
+    ("FX", "current state [x, E]", lambda d: d.N),
+    ("FXP", "state at the pending event", lambda d: d.N),
+    ("FXQ", "state after a reset", lambda d: d.N), ("FXC", "selection scratch", lambda d: d.N),
+    ("FZ", "step scratch", lambda d: d.N),
+    ("FY0", "y0 = [x0, 1]", lambda d: d.n1), ("FYA", "scan: y at a sub-step start", lambda d: d.n1),
+    ("FYB", "scan: y at a sub-step end", lambda d: d.n1),
+    ("FYBUF", "root refinement y", lambda d: d.n1), ("FYS", "scratch y", lambda d: d.n1),
+    ("FWV", "work", lambda d: d.W), ("FWV2", "work", lambda d: d.W),
+    ("FW1", "work", lambda d: d.W), ("FW2", "work", lambda d: d.W),
+    ("FS0", "work", lambda d: d.W), ("FS1", "work", lambda d: d.W),
+    ("FS2", "work", lambda d: d.W), ("FS3", "work", lambda d: d.W),
+    ("FTH", "guard thresholds", lambda d: d.g),
+    ("FSA", "guard values at a sub-step start", lambda d: d.g),
+    ("FDA", "guard rates at a sub-step start", lambda d: d.g),
+    ("FXS", "running max |x_i|", lambda d: max(d.n, 1)),
+    ("FFL", "guard noise floors", lambda d: d.g),
+    ("FSG", "state noise at the last event", lambda d: max(d.n, 1)),
+    ("FCMP", "compensation of the state sums (Kahan)", lambda d: d.N),
+    ("FPC", "a guard's Taylor coefficients", lambda d: N_POLY),
+    ("FPV", "Taylor vectors of y on a crossing's sub-step", lambda d: N_PVEC * d.n1),
+    ("FW4", "degree-4 products of y", lambda d: max(d.nw4, 1)),
+    ("FTDR", "tracked signals' rates at the last sub-step point", lambda d: max(d.kt, 1)),
+    ("FSNAP0", "state at the window start (left limit)", lambda d: d.N),
+    ("FSNAP1", "state at the window end (left limit)", lambda d: d.N),
+    ("FMF", "mode rows", lambda d: d.cap * d.LF),
+    ("FCF", "cache rows", lambda d: d.cap * d.S * d.LC),
+    ("FST", "statistics rows", lambda d: d.cap * d.LST),
+    ("FRF", "reset maps", lambda d: d.rcap * (d.N * d.N + d.N)),
+)
+# ---- int sections ----
+I_SECTIONS = (
+    ("IINFO", "selection results", lambda d: 3), ("ICNT", "scan sub-step counters", lambda d: 4),
+    ("IVIS", "selection: keys visited", lambda d: 65),
+    ("IBITS", "selection: switch bits", lambda d: 64),
+    ("IMI", "int mode rows", lambda d: d.cap * d.LI),
+    ("ICI", "int cache rows", lambda d: d.cap * d.LCI),
+    ("IRI", "int reset entries", lambda d: d.rcap * d.LRI),
+)
+
 N_POLY = 3 * 33         # 3 derivative orders x (KP + 1) terms, see solvers._kern_roots
 N_PVEC = 35             # Taylor vectors kept (KP + 3)
-# ---- fixed float slots ----
-# F_RELX: state noise per unit of its running max |x|; F_DT: time resolution
-# (F_ATOL is kept for the record: no kernel reads it since guards are scale-aware)
-F_T, F_TPEND, F_TEND, F_MAXSTEP, F_REL, F_ATOL, F_ZWIN, F_RELX, F_DT, F_PVA = range(10)
-N_FHEAD = 10
-
 CACHE_SLOTS = 4
+
+_ROW_TABLES = (MODE_ROW, CACHE_ROW, STATS_ROW)
+_NAMES = ([name for name, _ in INT_SLOTS] + [f[0] for t in _ROW_TABLES for f in t] +
+          [s[0] for s in F_SECTIONS] + [s[0] for s in I_SECTIONS])
+for _i, _name in enumerate(_NAMES):
+    globals()[f"I_{_name}"] = _i
+N_IHEAD = len(_NAMES)
+for _i, (_name, _) in enumerate(FLOAT_SLOTS):
+    globals()[f"F_{_name}"] = _i
+N_FHEAD = len(FLOAT_SLOTS)
+
+
+def _size(size, dims):
+    return int(size(dims))
 
 
 class Layout:
-    """Offsets of every section for given sizes; ``allocate`` builds ``F, I``."""
+    """Offsets of every section for given sizes; ``allocate`` builds ``F, I``.
 
-    def __init__(self, n, m, gmax, cap, rcap):
+    Field offsets inside the rows are attributes in lower case (``lay.om``,
+    ``lay.cpe``, ``lay.smin``...); section bases likewise (``lay.fmf``...).
+    """
+
+    def __init__(self, n, m, gmax, cap, rcap, nw4=0, kt=0):
+        gmax = max(gmax, 1)
         self.n, self.m, self.gmax, self.cap, self.rcap = n, m, gmax, cap, rcap
         n1 = n + 1
         nw = n1 * (n1 + 1) // 2
         nb = nw + m
         N = n + m
-        S = CACHE_SLOTS
-        self.n1, self.nw, self.nb, self.N, self.S = n1, nw, nb, N, S
-        W = max(nb, N) + 1
         g = max(gmax, 1)
-        # mode row
-        self.om, self.og = 0, n1 * n1
-        self.oom = self.og + nb * nb
-        self.onm, self.ong, self.oal = self.oom + 1, self.oom + 2, self.oom + 3
-        self.onk, self.ork = self.oom + 4, self.oom + 5
-        self.ogd = self.oom + 6
+        self.n1, self.nw, self.nb, self.N, self.S = n1, nw, nb, N, CACHE_SLOTS
+        self.nw4, self.kt = nw4, kt
+        self.W = max(nb, N, nw4) + 1
         self.gs = 5 * n1 + 2
-        self.lf = self.ogd + g * self.gs
-        self.li = 2 + 2 * g
-        # cache row
-        self.cps, self.cph = 1, 1 + n1 * n1 + n1
-        self.cpg = self.cph + n1 * n1 + n1
-        self.cpe = self.cpg + nb * nb
-        self.lc = self.cpe + m * nw
-        self.lci = 2 + S
-        # float sections
-        sizes = ([N] * 5 + [n1] * 5 + [W] * 8 + [g] * 3
-                 + [max(n, 1), g, max(n, 1), N, N_POLY, N_PVEC * n1])
+        dims = SimpleNamespace(n=n, m=m, N=N, n1=n1, nw=nw, nb=nb, nw4=nw4, kt=kt, g=g,
+                               gs=self.gs, W=self.W, S=CACHE_SLOTS, cap=cap, rcap=rcap,
+                               N_POLY=N_POLY, N_PVEC=N_PVEC)
+        for table, length in ((MODE_ROW, "lf"), (CACHE_ROW, "lc"), (STATS_ROW, "lst")):
+            off = 0
+            for name, _, size in table:
+                setattr(self, name.lower(), off)
+                off += _size(size, dims)
+            setattr(self, length, off)
+            setattr(dims, length.upper(), off)
+        self.li = 3 + 2 * g
+        self.lci = 2 + CACHE_SLOTS
+        self.lri = 4 + N
+        dims.LI, dims.LCI, dims.LRI = self.li, self.lci, self.lri
         off = N_FHEAD
         self.fvec = []
-        for sz in sizes:
+        for name, _, size in F_SECTIONS:
+            setattr(self, name.lower(), off)
             self.fvec.append(off)
-            off += sz
-        self.fxs, self.ffl, self.fsg, self.fcmp, self.fpc, self.fpv = self.fvec[-6:]
-        self.fmf = off
-        self.fcf = self.fmf + cap * self.lf
-        self.frf = self.fcf + cap * S * self.lc
-        self.nf = self.frf + rcap * (N * N + N)
-        # int sections
-        self.iinfo = N_IHEAD
-        self.icnt = self.iinfo + 3
-        self.ivis = self.icnt + 4
-        self.ibits = self.ivis + 65
-        self.imi = self.ibits + 64
-        self.ici = self.imi + cap * self.li
-        self.iri = self.ici + cap * self.lci
-        self.lri = 4 + N
-        self.ni = self.iri + rcap * self.lri
-        self.W = W
+            off += _size(size, dims)
+        self.nf = off
+        off = N_IHEAD
+        for name, _, size in I_SECTIONS:
+            setattr(self, name.lower(), off)
+            off += _size(size, dims)
+        self.ni = off
+        self._dims = dims
 
     def allocate(self):
         F = np.zeros(self.nf)
         I = np.zeros(self.ni, dtype=np.int64)
-        I[I_N:I_S + 1] = (self.n, self.m, self.n1, self.nw, self.nb, self.gmax, self.W, self.S)
-        I[I_OM:I_LF + 1] = (self.om, self.og, self.oom, self.onm, self.ong, self.ogd, self.gs,
-                            self.lf)
-        I[I_CPS:I_LCI + 1] = (self.cps, self.cph, self.cpg, self.cpe, self.lc, self.li, self.lci)
-        I[I_FX:I_FDA + 1] = self.fvec[:-6]
-        I[I_OAL], I[I_FXS], I[I_FFL], I[I_FSG], I[I_FCMP], I[I_ONK], I[I_FPC], I[I_FPV] = (
-            self.oal, self.fxs, self.ffl, self.fsg, self.fcmp, self.onk, self.fpc, self.fpv)
-        I[I_FMF], I[I_FCF], I[I_FRF] = self.fmf, self.fcf, self.frf
-        I[I_ORK], I[I_LRI] = self.ork, self.lri
-        I[I_IINFO:I_IRI + 1] = (self.iinfo, self.icnt, self.ivis, self.ibits, self.imi,
-                                self.ici, self.iri)
+        vals = dict(N=self.n, M=self.m, N1=self.n1, NW=self.nw, NB=self.nb, GMAX=self.gmax,
+                    W=self.W, S=self.S, NW4=self.nw4, KT=self.kt, LF=self.lf, LI=self.li,
+                    LC=self.lc, LCI=self.lci, LST=self.lst, GS=self.gs, LRI=self.lri)
+        for name, v in vals.items():
+            I[globals()[f"I_{name}"]] = v
+        for table in _ROW_TABLES:
+            for name, _, _ in table:
+                I[globals()[f"I_{name}"]] = getattr(self, name.lower())
+        for name, _, _ in F_SECTIONS + I_SECTIONS:
+            I[globals()[f"I_{name}"]] = getattr(self, name.lower())
         return F, I
 
-    # views used by the Python side to fill the tables
+    # views used by the Python side to fill and read the tables
     def MF(self, F):
         return F[self.fmf:self.fcf].reshape(self.cap, self.lf)
 
     def MI(self, I):
         return I[self.imi:self.ici].reshape(self.cap, self.li)
 
+    def CF(self, F):
+        return F[self.fcf:self.fst].reshape(self.cap, self.S, self.lc)
+
     def CI(self, I):
         return I[self.ici:self.iri].reshape(self.cap, self.lci)
+
+    def ST(self, F):
+        return F[self.fst:self.frf].reshape(self.cap, self.lst)
 
     def RF(self, F):
         return F[self.frf:self.nf].reshape(self.rcap, self.N * self.N + self.N)
@@ -168,8 +280,8 @@ class Layout:
         return I[self.iri:self.ni].reshape(self.rcap, self.lri)
 
     def x(self, F, which):
-        """State vector ``which`` in ("cur", "pend")."""
-        o = self.fvec[0 if which == "cur" else 1]
+        """State vector ``which`` in ("cur", "pend", "snap0", "snap1")."""
+        o = {"cur": self.fx, "pend": self.fxp, "snap0": self.fsnap0, "snap1": self.fsnap1}[which]
         return F[o:o + self.N]
 
     def xscale(self, F):
@@ -183,3 +295,14 @@ class Layout:
     def xcomp(self, F):
         """Compensation (low-order part) of the state sums, Kahan style."""
         return F[self.fcmp:self.fcmp + self.N]
+
+
+def dump(F, I) -> str:
+    """The named slots of a filled ``F``/``I`` (debugging aid)."""
+    lines = [f"I_{name:<12} {int(I[i]):>12}  {what}" for i, (name, what) in enumerate(INT_SLOTS)]
+    k = len(INT_SLOTS)
+    for name in _NAMES[k:]:
+        lines.append(f"I_{name:<12} {int(I[globals()['I_' + name]]):>12}  (offset)")
+    lines += [f"F_{name:<12} {float(F[i])!r:>24}  {what}"
+              for i, (name, what) in enumerate(FLOAT_SLOTS)]
+    return "\n".join(lines)

@@ -21,7 +21,9 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._kern_layout import (F_MAXSTEP, F_PVA, F_T, F_TEND, F_TPEND, F_ZWIN, I_CPG, I_CTRL,
+from ._kern_layout import (F_MAXSTEP, F_PVA, F_T, F_TEND, F_TPEND, F_WA, F_WB, F_ZWIN, I_CPG,
+                           I_CTRL, I_FCF, I_FSNAP0, I_FSNAP1, I_FYS, I_ICI, I_LC, I_LCI,
+                           I_NMODES, I_S, I_SNAP, I_SNAPM0, I_SNAPM1, I_STATS, I_TRK,
                            I_FCMP, I_FINAL, I_FMF, I_FRESH, I_FS0, I_FULL, I_FW1, I_FW2, I_FWV,
                            I_FWV2, I_FX, I_FXC, I_FXP, I_FXQ, I_FY0, I_FZ, I_HITS, I_ICNT,
                            I_IINFO, I_IMI, I_IRI, I_K, I_LF, I_LI, I_LRI, I_M, I_MAXEV, I_MODE, I_N,
@@ -32,6 +34,7 @@ from ._kern_layout import (F_MAXSTEP, F_PVA, F_T, F_TEND, F_TPEND, F_ZWIN, I_CPG
 from ._kern_math import copyv, expmv, mv, raw, unmanaged2
 from ._kern_step import (acc, advance, advance_poly, energy, noise, products, push_sample,
                          state_at, step_cached)
+from ._kern_stats import flush_slot, moments_direct, slot_add, track_at, track_stretch
 from ._kernel_scan import cache_fill, cache_lookup, nsub_for, scan
 from ._kernel_select import (SEL_INCONSISTENT, SEL_NEED_MODE, SEL_NEED_RESET, apply_reset,
                              lookup_mode, lookup_reset, select)
@@ -39,7 +42,41 @@ from ._kernel_select import (SEL_INCONSISTENT, SEL_NEED_MODE, SEL_NEED_RESET, ap
 # pending kinds / event kinds, return codes (numba-free module, re-exported here)
 from ._kern_codes import (BUF_EVENTS, BUF_RESETS, BUF_SAMPLES, DONE,  # noqa: F401
                           INCONSISTENT, KIND_GUARD, KIND_SCHEDULE, MAX_EVENTS, NEED_MODE,
-                          NEED_RESET, P_GUARD, P_INIT, P_NONE, P_SCHED, ZENO)
+                          NEED_RESET, NONFINITE, P_GUARD, P_INIT, P_NONE, P_SCHED, ZENO)
+
+
+@njit(cache=True, inline="always")
+def finite(F, x, N):
+    """True when ``F[x:x+N]`` holds no NaN and no infinity."""
+    for i in range(N):
+        v = F[x + i]
+        if v - v != 0.0:
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def snapshot(F, I, x, N, mi, which):
+    """The window-start (``which = 1``) or window-end (2) state: the left limit."""
+    if I[I_SNAP] & which:
+        return
+    dst = I[I_FSNAP0] if which == 1 else I[I_FSNAP1]
+    copyv(F, x, dst, N)
+    if which == 1:
+        I[I_SNAPM0] = mi
+    else:
+        I[I_SNAPM1] = mi
+    I[I_SNAP] |= which
+
+
+@njit(cache=True)
+def flush_all(F, I):
+    """Every cache slot's window sums into its mode's integrals (end of the run)."""
+    S = I[I_S]
+    for mi in range(I[I_NMODES]):
+        ci = I[I_ICI] + mi * I[I_LCI]
+        for s in range(I[ci]):
+            flush_slot(F, I, mi, I[I_FCF] + (mi * S + s) * I[I_LC])
 
 
 @njit(cache=True)
@@ -68,6 +105,8 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
     xq, xc, info = I[I_FXQ], I[I_FXC], I[I_IINFO]
     reset_mode, max_ev = I[I_RESETMODE], I[I_MAXEV]
     zwin = F[F_ZWIN]
+    stats = I[I_STATS] == 1
+    ys = I[I_FYS]
     while True:
         pend = I[I_PEND]
         if pend != P_NONE:
@@ -124,6 +163,10 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
             copyv(F, xn, x, N)
             F[F_T] = t
             I[I_MODE] = new_mi
+            if jumped or new_mi != old_mi:
+                I[I_TRK] = -1
+            if pend == P_INIT and stats and t >= F[F_WA]:
+                snapshot(F, I, x, N, new_mi, 1)      # the window starts with the run
             I[I_PEND] = P_NONE
             I[I_FULL] = 0 if pend == P_GUARD else 1
             I[I_FRESH] = 0 if jumped else 1     # the selection's guard values hold
@@ -184,6 +227,9 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
                     return BUF_SAMPLES
                 push_sample(SF, cap_s, SI, I, t, F, x, N, mi)
             I[I_FINAL] = 1
+            if stats:
+                snapshot(F, I, x, N, mi, 2)
+                flush_all(F, I)
             return DONE
         # --- next interval [t, t_next] ---
         k = I[I_K]
@@ -192,6 +238,13 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
         if t_next - t > max_step:
             t_next = t + max_step
             is_edge = False
+        if stats:                               # window ends split their interval
+            if t < F[F_WA] < t_next:
+                t_next = F[F_WA]
+                is_edge = False
+            elif t < F[F_WB] < t_next:
+                t_next = F[F_WB]
+                is_edge = False
         is_last = (not is_edge) and t_next >= t_end
         if is_last:
             t_next = t_end
@@ -205,6 +258,9 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
                 return BUF_SAMPLES
         copyv(F, x, y0, n)
         F[y0 + n] = 1.0
+        inwin = stats and h > 0.0 and t >= F[F_WA] and t_next <= F[F_WB]
+        if inwin and I[I_TRK] != mi:
+            track_at(F, I, mi, y0, t)
         j = -1
         tau = 0.0
         crow = -1
@@ -262,6 +318,17 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
                              xp + n + r)
                 else:
                     energy(F, I, mi, x, tau, xp, True)
+            if not finite(F, xp, N):
+                F[F_TPEND] = t
+                I[I_NEED_A] = mi
+                return NONFINITE
+            if inwin and tau > 0.0:
+                moments_direct(F, I, mi, y0, tau)
+                copyv(F, xp, ys, n)
+                F[ys + n] = 1.0
+                track_stretch(F, I, mi, y0, ys, t, tau)
+            if stats and t_ev >= F[F_WB]:
+                snapshot(F, I, xp, N, mi, 2)
             sw = I[irow + 3 + 2 * j]
             F[F_TPEND] = t_ev
             I[I_PEND] = P_GUARD
@@ -273,12 +340,30 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
         if h > 0.0:
             if crow >= 0:
                 step_cached(F, I, crow, x, x)   # in place
+                if inwin:
+                    slot_add(F, I, crow, y0)
             else:
                 advance(F, I, mi, h, x, z)
                 if m > 0:
                     energy(F, I, mi, x, h, z, True)
                 copyv(F, z, x, N)
+                if inwin:
+                    moments_direct(F, I, mi, y0, h)
+            if not finite(F, x, N):
+                F[F_TPEND] = t
+                I[I_NEED_A] = mi
+                return NONFINITE
+            if inwin:
+                copyv(F, x, ys, n)
+                F[ys + n] = 1.0
+                track_stretch(F, I, mi, y0, ys, t, h)
+                I[I_TRK] = mi
         F[F_T] = t_next
+        if stats:
+            if t_next == F[F_WA]:
+                snapshot(F, I, x, N, mi, 1)
+            if t_next == F[F_WB]:
+                snapshot(F, I, x, N, mi, 2)
         I[I_FULL] = 1
         if is_edge:
             I[I_K] = k + 1

@@ -13,8 +13,9 @@ from . import _kern_codes as K          # return codes: numba-free
 from . import _kern_layout as LY
 from ._affine_forms import augment, quadratic_generator
 from ._aot import kernel_run            # compiled run (AOT module, or numba's JIT)
-from ._common import EngineOutput, ModeCache, NotAffineError, switches_text
+from ._common import EngineOutput, ModeCache, NotAffineError, switches_state, switches_text
 from .selection import REL_GUARD_TOL, REL_STATE_TOL, time_resolution
+from .statistics import balance_scales, generator, monomial_scales, track_rows
 
 __all__ = ["run_exact"]
 
@@ -41,12 +42,17 @@ def _integrand_scale(G, nw):
 
 
 class _Tables:
-    """Packed ``F``/``I`` arrays; re-laid (tables copied, cache dropped) on growth."""
+    """Packed ``F``/``I`` arrays; re-laid (every table copied) on growth.
 
-    def __init__(self, n, m, gmax=2):
+    ``nw4``: degree-4 products integrated per mode (0: none); ``kt``: tracked signals
+    (0: no window statistics).
+    """
+
+    def __init__(self, n, m, gmax=2, nw4=0, kt=0):
         self.n, self.m, self.N = n, m, n + m
-        self.rows, self.masks, self.resets = [], [], []
-        self.lay = LY.Layout(n, m, gmax=max(gmax, 1), cap=8, rcap=8)
+        self.nw4, self.kt = nw4, kt
+        self.rows, self.masks, self.resets, self.tracked = [], [], [], []
+        self.lay = LY.Layout(n, m, gmax=max(gmax, 1), cap=8, rcap=8, nw4=nw4, kt=kt)
         self.F, self.I = self.lay.allocate()
 
     @property
@@ -55,23 +61,26 @@ class _Tables:
 
     def _relayout(self, gmax, cap, rcap):
         old, F0, I0 = self.lay, self.F, self.I
-        self.lay = LY.Layout(self.n, self.m, gmax, cap, rcap)
+        self.lay = LY.Layout(self.n, self.m, gmax, cap, rcap, self.nw4, self.kt)
         self.F, self.I = self.lay.allocate()
         # kernel state and parameters, then the state vectors
         self.F[:LY.N_FHEAD] = F0[:LY.N_FHEAD]
         self.I[:LY.I_N] = I0[:LY.I_N]
-        for k in range(2):
-            o0, o1 = old.fvec[k], self.lay.fvec[k]
-            self.F[o1:o1 + self.N] = F0[o0:o0 + self.N]
+        for which in ("cur", "pend", "snap0", "snap1"):
+            self.lay.x(self.F, which)[:] = old.x(F0, which)
         self.lay.xscale(self.F)[:] = old.xscale(F0)
         self.lay.xnoise(self.F)[:] = old.xnoise(F0)
         self.lay.xcomp(self.F)[:] = old.xcomp(F0)
         for i, r in enumerate(self.rows):
             self._write(i, *r)
+        k = self.n_modes       # propagator caches and window statistics carry over
+        self.lay.CF(self.F)[:k] = old.CF(F0)[:k]
+        self.lay.CI(self.I)[:k] = old.CI(I0)[:k]
+        self.lay.ST(self.F)[:k] = old.ST(F0)[:k]
         for i, r in enumerate(self.resets):
             self._write_reset(i, *r)
 
-    def _write(self, i, mask, M, G, om, guards):
+    def _write(self, i, mask, M, G, om, lam, guards, K4=None, R=None):
         L = self.lay
         n, n1, nb, nw = self.n, L.n1, L.nb, L.nw
         row = L.MF(self.F)[i]
@@ -89,9 +98,30 @@ class _Tables:
         row[L.oal] = alpha
         row[L.onk] = np.abs(G[:nw, :nw]).sum(axis=0).max() if nw else 0.0
         row[L.ork] = float(np.count_nonzero(np.any(M != 0.0, axis=1)))   # >= rank(M)
+        row[L.olam] = lam
+        if self.kt:
+            # the window integrals' generators, balanced (exact power-of-two scaling)
+            d = balance_scales(M)
+            d2 = monomial_scales(d, 2)
+            K2 = G[:nw, :nw] * d2[None, :] / d2[:, None]
+            row[L.ok2:L.ok2 + nw * nw] = K2.ravel()
+            row[L.onk2] = np.abs(K2).sum(axis=0).max()
+            row[L.od2:L.od2 + nw] = d2
+            if K4 is not None:
+                d4 = monomial_scales(d, 4)
+                K4b = K4 * d4[None, :] / d4[:, None]
+                row[L.ok4:L.ok4 + K4.size] = K4b.ravel()
+                row[L.onk4] = np.abs(K4b).sum(axis=0).max()
+                row[L.od4:L.od4 + d4.size] = d4
+        kt = 0 if R is None else R.shape[0]
+        if kt:
+            K = G[:nw, :nw]
+            row[L.otr:L.otr + kt * nw] = R.ravel()
+            row[L.otd:L.otd + kt * nw] = (R @ K).ravel()
         mi = L.MI(self.I)[i]
         mi[:] = 0
         mi[0], mi[1] = mask, len(guards)
+        mi[L.li - 1] = kt
         ng = len(guards)
         if ng:
             G0 = np.empty((ng, n1))
@@ -132,15 +162,48 @@ class _Tables:
         G = quadratic_generator(A, b, mode.quadratic)
         ev = np.linalg.eigvals(A) if self.n else np.zeros(0)
         om = float(np.max(np.abs(ev.imag))) if ev.size else 0.0
+        lam = float(np.max(np.abs(ev))) if ev.size else 0.0
         guards = tuple(mode.guards)
+        K4 = generator(M, 4) if self.nw4 else None
+        tracked = track_rows(mode.forms) if self.kt else None
         L = self.lay
         if len(guards) > L.gmax or self.n_modes == L.cap:
             self._relayout(max(L.gmax, len(guards)), 2 * L.cap if self.n_modes == L.cap
                            else L.cap, L.rcap)
-        self.rows.append((mask, M, G, om, guards))
+        self.rows.append((mask, M, G, om, lam, guards, K4,
+                          None if tracked is None else tracked[0]))
         self.masks.append(mask)
-        self._write(self.n_modes - 1, *self.rows[-1])
+        self.tracked.append(tracked)
+        i = self.n_modes - 1
+        self._write(i, *self.rows[-1])
+        st = self.lay.ST(self.F)[i]
+        st[:] = 0.0
+        L = self.lay
+        st[L.smin:L.smin + L.kt] = np.inf
+        st[L.smax:L.smax + L.kt] = -np.inf
+        st[L.stmin:L.stmin + 2 * L.kt] = np.nan
+        st[L.stf] = np.nan
         self.I[LY.I_NMODES] = self.n_modes
+
+    def window_parts(self, forms):
+        """Per-mode accumulators of the window, for :func:`solvers.statistics.window_statistics`."""
+        L = self.lay
+        nw, nw4 = L.nw, L.nw4
+        out = []
+        for i in range(self.n_modes):
+            st = L.ST(self.F)[i]
+            S1 = st[L.sm1:L.sm1 + nw] - st[L.sm1 + nw:L.sm1 + 2 * nw]
+            if S1[-1] <= 0.0 and not np.isfinite(st[L.stf]):
+                continue                                 # not in the window
+            R, which, scale, offset = self.tracked[i]
+            kt = R.shape[0]
+            out.append(dict(
+                forms=forms[i], S1=S1, n1=L.n1, duration=S1[-1], t_first=st[L.stf],
+                S4=(st[L.sm4:L.sm4 + nw4] - st[L.sm4 + nw4:L.sm4 + 2 * nw4]) if nw4 else None,
+                which=which, scale=scale, offset=offset,
+                rmin=st[L.smin:L.smin + kt], rmax=st[L.smax:L.smax + kt],
+                tmin=st[L.stmin:L.stmin + kt], tmax=st[L.stmax:L.stmax + kt]))
+        return out
 
     def add_reset(self, old, new, res):
         if len(self.resets) == self.lay.rcap:
@@ -172,12 +235,26 @@ def _sample_pending(tabs, OT, use_t_eval):
 
 
 def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched_b,
-              t_eval, *, atol, max_step, max_events, zeno_events, zeno_window):
+              t_eval, *, atol, max_step, max_events, zeno_events, zeno_window, window=None,
+              n_signals=0):
     """Run the compiled exact engine; raises NotAffineError if a reached mode
-    or reset is not affine (the caller may fall back to the stiff engine)."""
+    or reset is not affine (the caller may fall back to the stiff engine).
+
+    With ``window`` and ``n_signals > 0``, every mode must give ``forms``, and the
+    output's ``extra["window"]`` holds the per-mode accumulators of the window
+    statistics and ``extra["snapshots"]`` the states (and mode indices) at its ends.
+    """
     n, N = cache.n, cache.N
     m = N - n
-    tabs = _Tables(n, m, gmax=bin(cache.auto_mask).count("1"))   # a guard per diode, usually
+    stats = window is not None
+    n1 = n + 1
+    nw4 = 0
+    if stats and n_signals:
+        from .statistics import MAX_NW4, monomials
+        nw4 = len(monomials(n1, 4))
+        nw4 = nw4 if nw4 <= MAX_NW4 else 0
+    tabs = _Tables(n, m, gmax=bin(cache.auto_mask).count("1"),   # a guard per diode, usually
+                   nw4=nw4, kt=n_signals if stats else 0)
     use_t_eval = t_eval is not None
     te = np.ascontiguousarray(t_eval if use_t_eval else np.zeros(0), dtype=float)
     # events: the edges plus some located crossings (more: the buffers grow). Sized
@@ -198,6 +275,10 @@ def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched
     I[LY.I_CTRL], I[LY.I_AUTO], I[LY.I_NSUBMIN] = cache.ctrl_mask, cache.auto_mask, NSUB_MIN
     I[LY.I_MAXEV], I[LY.I_USETEV] = max_events, int(use_t_eval)
     I[LY.I_RESETMODE] = int(resets.active)
+    I[LY.I_TRK] = -1
+    if stats:
+        I[LY.I_STATS] = 1
+        F[LY.F_WA], F[LY.F_WB] = float(window[0]), float(window[1])
     sched = (np.ascontiguousarray(sched_t, dtype=float),
              np.ascontiguousarray(sched_b, dtype=np.int64), te)
     status, message = 0, "The solver successfully reached the end of the integration interval."
@@ -213,6 +294,9 @@ def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched
             mode = cache.get(mask)
             if not ModeCache.exact_ok(mode, m):
                 raise NotAffineError(f"mode {mode.key} has no affine form (or a guard without c)")
+            if tabs.kt and mode.forms is None:
+                raise NotAffineError(f"mode {mode.key}: a signal is not a quadratic form of "
+                                     "the state (no exact window statistics)")
             tabs.add_mode(mask, mode)
         elif code == K.NEED_RESET:
             old, new = int(I[LY.I_NEED_A]), int(I[LY.I_NEED_B])
@@ -242,11 +326,23 @@ def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched
                            "of them violates a guard")
             elif code == K.MAX_EVENTS:
                 message = f"max_events={max_events} reached at t={t:.17g}"
+            elif code == K.NONFINITE:
+                mask = tabs.masks[int(I[LY.I_NEED_A])]
+                message = (f"the state became non-finite (NaN or infinite) in the interval "
+                           f"from t={t:.17g}, in mode {switches_state(system, mask)}")
             else:
                 message = f"exact engine failed with code {code}"
             break
     ns, ne, nr = int(I[LY.I_NS]), int(I[LY.I_NE]), int(I[LY.I_NR])
     SF, SI, EF, EI, RSF, RSI = OT[:6]
+    extra = {"cache_hits": int(I[LY.I_HITS]), "t_final": float(F[LY.F_T]),
+             "x_final": tabs.lay.x(F, "cur").copy(), "mode_final": int(I[LY.I_MODE])}
+    if stats and status == 0:
+        forms = [np.asarray(cache.get(mk).forms, float) for mk in tabs.masks] \
+            if tabs.kt else None
+        extra["window"] = tabs.window_parts(forms) if tabs.kt else []
+        extra["snapshots"] = (tabs.lay.x(F, "snap0").copy(), int(I[LY.I_SNAPM0]),
+                              tabs.lay.x(F, "snap1").copy(), int(I[LY.I_SNAPM1]))
     return EngineOutput(
         engine="exact", t=SF[0, :ns], x=SF[1:, :ns], mode_index=SI[:ns],
         mode_masks=list(tabs.masks),
@@ -256,4 +352,4 @@ def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched
         rs_xb=RSF[:nr, 1:1 + N].copy(), rs_xa=RSF[:nr, 1 + N:].copy(),
         n_mode_switches=int(I[LY.I_NSW]), n_events_located=int(I[LY.I_NLOC]),
         nlu=int(I[LY.I_NEXPM]), nsteps=int(I[LY.I_NSTEPS]), n_expm=int(I[LY.I_NEXPM]),
-        status=status, message=message, extra={"cache_hits": int(I[LY.I_HITS])})
+        status=status, message=message, extra=extra)

@@ -83,6 +83,13 @@ class Mode:
         ``dx_dyn/dt = A x_dyn + b``, constant in the mode.
     quadratic : (Q, L, c) or None
         ``dE_k/dt = x^T Q_k x + L_k . x + c_k`` with ``x = x_dyn``.
+    forms : ndarray (k, nw) or None
+        The system's ``k`` signals in this mode as linear forms over
+        ``vech(y y^T)``, ``y = [x_dyn, 1]`` (pairs ``i <= j`` row by row): exact window
+        statistics on the exact engine.
+    observe : callable or None
+        ``observe(t, X) -> (k, len(t))``: the signals at states ``X`` (columns of the
+        full state): window statistics on the stiff engine.
     """
 
     key: tuple
@@ -91,6 +98,8 @@ class Mode:
     guards: tuple = ()
     affine: tuple | None = None
     quadratic: tuple | None = None
+    forms: np.ndarray | None = None
+    observe: Callable | None = None
 
 
 @dataclass
@@ -117,6 +126,8 @@ class HybridSystem:
         same jump as ``x -> R x + r``; lets the exact engine skip probing.
     switch_names : sequence of str, optional
         Used in messages.
+    n_signals : int
+        Signals the modes give ``forms`` / ``observe`` for (window statistics).
     """
 
     n_states: int
@@ -127,6 +138,7 @@ class HybridSystem:
     reset: Callable | None = None
     reset_affine: Callable | None = None
     switch_names: Sequence[str] | None = field(default=None)
+    n_signals: int = 0
 
     def __post_init__(self):
         self.controlled = np.asarray(self.controlled, dtype=bool).reshape(-1)
@@ -139,10 +151,18 @@ class HybridSystem:
         return int(self.controlled.size)
 
 
-def _assemble(out, cache, t_wall, n_switches):
+def _assemble(out, cache, t_wall, n_switches, window, n_signals):
     modes = [key_of(mk, n_switches) for mk in out.mode_masks]
     events = EventLog(out.ev_t, out.ev_switch, out.ev_kind, out.ev_old, out.ev_new, modes)
     resets = ResetLog(out.rs_t, out.rs_old, out.rs_new, out.rs_xb, out.rs_xa, modes)
+    stats, snaps = None, None
+    if window is not None and "snapshots" in out.extra:
+        snaps = out.extra["snapshots"]
+        if out.engine == "exact":
+            from .statistics import window_statistics
+            stats = window_statistics(window[0], window[1], out.extra["window"], n_signals)
+        else:
+            stats = out.extra["window"]
     return HybridResult(
         t=out.t, x=out.x, mode_index=out.mode_index, modes=modes,
         t_events=out.ev_t, events=events, resets=resets,
@@ -150,12 +170,14 @@ def _assemble(out, cache, t_wall, n_switches):
         n_modes_derived=len(cache), nfev=out.nfev, njev=out.njev, nlu=out.nlu,
         nsteps=out.nsteps, status=out.status, message=out.message, success=out.status == 0,
         solve_seconds=max(t_wall - cache.derive_seconds, 0.0), engine=out.engine,
-        n_expm=out.n_expm, derive_seconds=cache.derive_seconds)
+        n_expm=out.n_expm, derive_seconds=cache.derive_seconds,
+        t_final=out.extra.get("t_final"), x_final=out.extra.get("x_final"),
+        mode_final=out.extra.get("mode_final"), window_stats=stats, window_states=snaps)
 
 
 def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Radau",
                     rtol=1e-8, atol=1e-10, max_step=np.inf, max_events=10_000_000,
-                    zeno_events=1000, zeno_window=1e-9, t_eval=None):
+                    zeno_events=1000, zeno_window=1e-9, t_eval=None, window=None):
     """Simulate a switched system over ``t_span``.
 
     Parameters
@@ -189,6 +211,11 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
     t_eval : array_like, optional
         Sorted times in ``t_span`` to sample (dense output); by default
         every interval end and event (pre- and post-event samples).
+    window : (float, float), optional
+        Window of the statistics of the ``system.n_signals`` signals
+        (``HybridResult.window_stats``) and of the states at its ends (left
+        limits, ``window_states``). Exact on the exact engine; quadrature over
+        each step's dense output, with an error estimate, on the stiff engine.
 
     Returns
     -------
@@ -208,6 +235,11 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
         t_eval = np.asarray(t_eval, dtype=float).reshape(-1)
         if np.any(np.diff(t_eval) < 0) or (t_eval.size and (t_eval[0] < t0 or t_eval[-1] > t1)):
             raise ValueError("t_eval must be sorted and within t_span")
+    if window is not None:
+        window = (float(window[0]), float(window[1]))
+        if not t0 <= window[0] < window[1] <= t1:
+            raise ValueError("window must satisfy t_span[0] <= t0 < t1 <= t_span[1]")
+    n_signals = int(getattr(system, "n_signals", 0) or 0)
     mask0 = 0 if key0 is None else mask_of(key0)
     sched_t, sched_b, mask0 = prepare_schedule(system, cache, t0, t1, mask0)
     resets = ResetResolver(system, cache.N)
@@ -218,7 +250,7 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
         from .exact import run_exact
         try:
             out = run_exact(system, cache, resets, t0, t1, x0, mask0, sched_t, sched_b, t_eval,
-                            atol=atol, **common)
+                            atol=atol, window=window, n_signals=n_signals, **common)
         except NotAffineError as err:
             if engine == "exact":
                 from ._common import EngineOutput
@@ -229,5 +261,7 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
     if out is None:
         from .stiff import run_stiff
         out = run_stiff(system, cache, resets, t0, t1, x0, mask0, sched_t, sched_b, t_eval,
-                        method=method, rtol=rtol, atol=atol, **common)
-    return _assemble(out, cache, time.perf_counter() - t_wall, cache.n_switches)
+                        method=method, rtol=rtol, atol=atol, window=window,
+                        n_signals=n_signals, **common)
+    return _assemble(out, cache, time.perf_counter() - t_wall, cache.n_switches, window,
+                     n_signals)

@@ -159,6 +159,13 @@ class HybridResult(_Bunch):
     n_expm : int
         Matrix exponentials computed (exact engine).
     derive_seconds : float
+    t_final, x_final, mode_final : float, ndarray, int
+        Where the run ended: time, full state and mode index (after any event there).
+    window_stats : solvers.statistics.WindowStats or None
+        Statistics of the system's signals over ``window``.
+    window_states : tuple or None
+        ``(x0, mode0, x1, mode1)``: the states at the window's ends (left limits) and the
+        indices of the modes they were reached in.
     """
 
     t: np.ndarray
@@ -182,6 +189,11 @@ class HybridResult(_Bunch):
     engine: str
     n_expm: int = 0
     derive_seconds: float = 0.0
+    t_final: float | None = None
+    x_final: np.ndarray | None = None
+    mode_final: int | None = None
+    window_stats: object = None
+    window_states: tuple | None = None
 
 
 @dataclass(frozen=True, repr=False)

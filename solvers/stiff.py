@@ -15,7 +15,7 @@ import numpy as np
 from scipy.integrate import BDF, LSODA, Radau
 from scipy.optimize import brentq
 
-from ._common import EngineOutput, switches_text
+from ._common import EngineOutput, switches_state, switches_text
 from .selection import (REL_GUARD_TOL, InconsistentModeError, guard_noise, select_mode,
                         state_noise, time_resolution)
 
@@ -24,6 +24,51 @@ __all__ = ["run_stiff", "METHODS"]
 METHODS = {"Radau": Radau, "BDF": BDF, "LSODA": LSODA}
 N_CHECK = 8
 EPS = np.finfo(float).eps
+# Gauss-Legendre nodes and weights on [0, 1]: 5 points (degree 9) for the window
+# integrals, 3 points (degree 5) for their error estimate
+_X5, _W5 = np.polynomial.legendre.leggauss(5)
+_X3, _W3 = np.polynomial.legendre.leggauss(3)
+_NODES = np.concatenate([(_X5 + 1) / 2, (_X3 + 1) / 2])
+_W5, _W3 = _W5 / 2, _W3 / 2
+
+
+class _Quadrature:
+    """Window statistics of the signals over the stiff engine's dense output.
+
+    Each accepted step inside the window adds Gauss-Legendre sums (5 points) of every
+    signal and its square; a 3-point rule on the same step estimates their error.
+    Extremes are taken over the step ends and the quadrature nodes.
+    """
+
+    def __init__(self, k):
+        self.k = k
+        self.integral, self.integral_sq = np.zeros(k), np.zeros(k)
+        self.error = np.zeros(k)
+        self.vmin, self.vmax = np.full(k, np.inf), np.full(k, -np.inf)
+        self.tmin, self.tmax = np.full(k, np.nan), np.full(k, np.nan)
+
+    def add(self, mode, a, b, sol):
+        if b <= a or mode.observe is None:
+            return
+        h = b - a
+        ts = np.concatenate([a + h * _NODES, [a, b]])
+        G = np.asarray(mode.observe(ts, sol(ts)), dtype=float).reshape(self.k, ts.size)
+        g5, g3 = G[:, :5], G[:, 5:8]
+        i5, i3 = h * (g5 @ _W5), h * (g3 @ _W3)
+        self.integral += i5
+        self.integral_sq += h * ((g5 * g5) @ _W5)
+        self.error += np.abs(i5 - i3)
+        lo, hi = np.argmin(G, axis=1), np.argmax(G, axis=1)
+        rows = np.arange(self.k)
+        better = G[rows, lo] < self.vmin
+        self.vmin[better], self.tmin[better] = G[rows, lo][better], ts[lo][better]
+        better = G[rows, hi] > self.vmax
+        self.vmax[better], self.tmax[better] = G[rows, hi][better], ts[hi][better]
+
+    def result(self, t0, t1):
+        from .statistics import WindowStats
+        return WindowStats(float(t0), float(t1), self.integral, self.integral_sq, self.vmin,
+                           self.vmax, self.tmin, self.tmax, self.error)
 
 
 class _Guards:
@@ -87,7 +132,8 @@ def _first_crossing(G, theta, t_old, t_new, sol):
 
 
 def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval, *,
-              method, rtol, atol, max_step, max_events, zeno_events, zeno_window):
+              method, rtol, atol, max_step, max_events, zeno_events, zeno_window,
+              window=None, n_signals=0):
     """Run the stiff engine (see module docstring); returns an EngineOutput."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {sorted(METHODS)}")
@@ -112,6 +158,9 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
     reset_fn = (lambda o, k, t, x: resets.apply(o, k, t, x)) if resets.active else None
     xscale = np.abs(np.asarray(x0, dtype=float)[:n])     # running max |x| (guard noise)
     dt_res = time_resolution(t0, t1)
+    quad = _Quadrature(n_signals) if window is not None else None
+    snaps = [None, -1, None, -1]
+    inside = [False]                  # the segment being integrated is inside the window
 
     def sample(t, x, mask):
         ts.append(t)
@@ -148,9 +197,16 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
             if solver.status == "failed":
                 out = (solver.t, solver.y, -1, f"{method} failed at t={solver.t:.17g}: {msg}")
                 break
+            if not np.all(np.isfinite(solver.y)):
+                out = (solver.t, solver.y, -1, "the state became non-finite (NaN or infinite) "
+                       f"in the step from t={solver.t_old:.17g}, in mode "
+                       f"{switches_state(system, key)}")
+                break
             np.maximum(xscale, np.abs(solver.y[:n]), out=xscale)
             sol = solver.dense_output()
             t_fire, j = _first_crossing(G, theta, solver.t_old, solver.t, sol)
+            if inside[0] and n_signals:
+                quad.add(mode, solver.t_old, t_fire if j >= 0 else solver.t, sol)
             if j >= 0:
                 if te is not None:
                     emit_requested_samples(solver.t_old, t_fire, False, sol, key)
@@ -178,15 +234,27 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
     if key is not None and te is None:
         sample(t, x, key)
     k_edge = 0
+    bounds = [] if window is None else [b for b in window if b > t]
+    if window is not None and window[0] <= t:
+        snaps[0], snaps[1] = np.array(x, dtype=float), idx(key) if key is not None else -1
     while key is not None:
         t_next = sched_t[k_edge] if k_edge < sched_t.size else t1
+        if bounds and bounds[0] < t_next:
+            t_next = bounds[0]
         sw = -1
         if t_next > t:
+            inside[0] = window is not None and window[0] <= t and t_next <= window[1]
             t, x, sw, err = segment(t, x, t_next, key, xnoise)
             if err is not None:
                 status, message = -1, err
                 break
             x = np.array(x, dtype=float)
+        if bounds and sw < 0 and t >= bounds[0]:
+            which = 0 if bounds[0] == window[0] else 2
+            snaps[which], snaps[which + 1] = np.array(x, dtype=float), idx(key)
+            bounds.pop(0)
+            if not (k_edge < sched_t.size and t >= sched_t[k_edge]) and t < t1:
+                continue                            # a window end only: no event here
         if sw >= 0:
             forced, kind = key ^ (1 << sw), 1
         elif k_edge < sched_t.size and t >= sched_t[k_edge]:
@@ -246,6 +314,13 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
         elif not ts or ts[-1] != t:
             sample(t, x, key)
     N = cache.N
+    extra = {"t_final": float(t), "x_final": np.array(x, dtype=float),
+             "mode_final": idx(key) if key is not None else -1}
+    if window is not None and status == 0:
+        if snaps[2] is None:
+            snaps[2], snaps[3] = np.array(x, dtype=float), idx(key)
+        extra["window"] = quad.result(*window) if n_signals else None
+        extra["snapshots"] = tuple(snaps)
     return EngineOutput(
         engine="stiff", t=np.array(ts, dtype=float),
         x=np.array(xs, dtype=float).reshape(-1, N).T, mode_index=np.array(ms, dtype=np.int64),
@@ -258,4 +333,4 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
         rs_xa=np.array(rs[4]).reshape(-1, N),
         n_mode_switches=int(counters["nsw"]), n_events_located=int(counters["nloc"]),
         nfev=counters["nfev"], njev=counters["njev"], nlu=counters["nlu"],
-        nsteps=counters["nsteps"], status=status, message=message)
+        nsteps=counters["nsteps"], status=status, message=message, extra=extra)

@@ -41,8 +41,10 @@ def test_equations_json_is_readable_by_sympy(capsys):
     want = ref.reduced_parameters_numeric(1.1)
     assert doc["parameters"]["Jeq"]["value"] == pytest.approx(want["Jeq"], rel=1e-12)
     assert doc["parameters"]["theta_k"]["value"] == 1.1
-    # eq. 9 in the state p_Lm = Lm i, p_Jeq = Jeq w; strings parse back with sympy
-    rhs = sp.sympify(doc["rhs"]["p_Lm"])
+    # eq. 9 in the state p_Lm = Lm i, p_Jeq = Jeq w; strings parse back with sympy once the
+    # inputs' symbols ('V.e': the source's own effort, never the parameter 'V') are renamed
+    assert [i["symbol"] for i in doc["inputs"]] == ["V.e", "tau_ext.e"]
+    rhs = sp.sympify(doc["rhs"]["p_Lm"].replace("V.e", "V"))
     Lm, Rm, keq, Jeq, V = sp.symbols("Lm Rm keq Jeq V")
     pL, pJ = sp.symbols("p_Lm p_Jeq")
     assert sp.simplify(rhs - (V - Rm * pL / Lm - keq * pJ / Jeq)) == 0
@@ -81,7 +83,7 @@ def test_simulate_json_summary(capsys, tmp_path):
 def test_simulate_csv_output_is_atomic_on_failure(capsys, tmp_path):
     target = tmp_path / "res.csv"
     code, _, err = run(capsys, "simulate", REDUCED, "--out", str(target), "--window", "2:3")
-    assert code == 2 and "--window" in err and not target.exists()
+    assert code == 2 and "window 2:3" in err and not target.exists()
     code, _, _ = run(capsys, "simulate", REDUCED, "--out", str(target), "--t-end", "0.1")
     assert code == 0
     header = target.read_text().splitlines()[0].split(",")

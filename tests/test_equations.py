@@ -6,7 +6,8 @@ from bondgraph import AlgebraicLoopError, Model, assign_causality, build_graph, 
 from bondgraph.causality import StorageCausality
 from bondgraph.equations import sym
 
-R, R1, R2, R3, L, E, C1, C2 = (sym(n) for n in ("R", "R1", "R2", "R3", "L", "E", "C1", "C2"))
+R, R1, R2, R3, L, C1, C2 = (sym(n) for n in ("R", "R1", "R2", "R3", "L", "C1", "C2"))
+E = sym("E.e")      # the input of effort source 'E': its own effort, not the parameter 'E'
 
 
 def divider_with_inductor(r2_law=None):

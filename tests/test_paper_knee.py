@@ -24,10 +24,14 @@ ANGLES = [0.0, 0.3, 0.75, 0.852, 1.2, 1.5]
 
 
 def to_paper(expr):
-    """Rename the compiler's symbols to the reference's (same names, other assumptions)."""
+    """Rename the compiler's symbols to the reference's (same names, other assumptions);
+    a source's input ('V.e', 'tau_ext.e') becomes the paper's symbol of that source."""
     names = vars(S)
-    return sp.sympify(expr).xreplace({s: names[s.name] for s in expr.free_symbols
-                                      if s.name in names})
+
+    def paper(s):
+        return names.get(s.name[:-2] if s.name.endswith((".e", ".f")) else s.name)
+    return sp.sympify(expr).xreplace({s: paper(s) for s in expr.free_symbols
+                                      if paper(s) is not None})
 
 
 def zero(expr):
@@ -147,8 +151,7 @@ def test_eq13_from_a_model_without_coil_inductance():
 @pytest.mark.parametrize("theta", ANGLES)
 def test_table1_numbers_from_the_reduced_file(theta):
     compiled = compile_model(load(os.path.join(MODELS, "knee_reduced.yaml")))
-    p = dict(zip(compiled.code.parameter_names,
-                 compiled.parameter_vector({"theta_k": theta})))
+    p = compiled.values({"theta_k": theta})
     want = ref.reduced_parameters_numeric(theta)
     for name in ("k_theta", "Jeq", "beq", "keq"):
         assert p[name] == pytest.approx(want[name], rel=1e-12), name

@@ -119,7 +119,8 @@ def test_corrupt_cache_is_rederived_not_trusted(tmp_path):
 def test_pwm_schedule_is_the_closed_form_edge_list(duty, phase, t0, t1):
     from bondgraph.runtime import _merge_schedules
     T = 1e-3 if t1 < 0.5 else 1.0 / 25600
-    times, states = _merge_schedules([("pwm", T, duty, phase)], t0, t1)
+    times, states = _merge_schedules([{"kind": "pwm", "frequency": 1.0 / T, "duty": duty,
+                                       "phase": phase}], t0, t1)
     if duty in (0.0, 1.0):
         assert times.tolist() == [t0] and states[:, 0].tolist() == [duty == 1.0]
         return

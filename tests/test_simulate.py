@@ -19,23 +19,66 @@ def assert_energy_balance(res, rtol=ENERGY_RTOL):
     assert abs(led.residual) <= rtol * led.scale, led.as_dict()
 
 
-@pytest.mark.parametrize("method", ["Radau", "BDF", "LSODA"])
-@pytest.mark.parametrize("theta", [0.2, 0.852, 1.4])
-def test_reduced_knee_constant_inputs_matches_matrix_exponential(method, theta):
-    V, tau, i0, w0 = 3.0, 12.0, 0.5, -1.0
-    over = {"theta_k": theta, "V": V, "tau_ext": tau, "i0": i0, "omega0": w0}
-    res = simulate(load(os.path.join(MODELS, "knee_reduced.yaml")), 0.5, overrides=over,
-                   method=method, n_samples=201)
+ENGINES = [("exact", "Radau", 1e-12), ("stiff", "Radau", 1e-6), ("stiff", "BDF", 1e-6),
+           ("stiff", "LSODA", 1e-5)]
+
+
+def reduced_reference(theta, V, tau):
+    """Eqs. 9-10 as a linear system in (i, omega), written independently of the compiler."""
     p = {**ref.TABLE_I, **ref.reduced_parameters_numeric(theta)}
-    # eqs. 9-10 as a linear system in (i, omega), written independently of the compiler
     A = np.array([[-p["Rm"] / p["Lm"], -p["keq"] / p["Lm"]],
                   [p["keq"] / p["Jeq"], -p["beq"] / p["Jeq"]]])
     b = np.array([V / p["Lm"], tau / p["Jeq"]])
+    return A, b, p
+
+
+@pytest.mark.parametrize("solver,method,tol", ENGINES)
+@pytest.mark.parametrize("theta", [0.2, 0.852, 1.4])
+def test_reduced_knee_constant_inputs_matches_matrix_exponential(solver, method, tol, theta):
+    V, tau, i0, w0 = 3.0, 12.0, 0.5, -1.0
+    over = {"theta_k": theta, "V": V, "tau_ext": tau, "i0": i0, "omega0": w0}
+    res = simulate(load(os.path.join(MODELS, "knee_reduced.yaml")), 0.5, overrides=over,
+                   solver=solver, method=method, samples=201)
+    assert res.stats["engine"] == solver
+    A, b, p = reduced_reference(theta, V, tau)
     want = ref.affine_solution(A, b, np.array([i0, w0]), res.t)
-    tol = 1e-6 if method != "LSODA" else 1e-5
     np.testing.assert_allclose(res["Lm.f"], want[:, 0], rtol=tol, atol=tol * 10)
     np.testing.assert_allclose(res["Jeq.f"], want[:, 1], rtol=tol, atol=tol)
-    assert_energy_balance(res, 1e-7 if method == "LSODA" else ENERGY_RTOL)
+    assert_energy_balance(res, 1e-12 if solver == "exact" else
+                          1e-7 if method == "LSODA" else ENERGY_RTOL)
+
+
+@pytest.mark.parametrize("solver,tol", [("exact", 1e-12), ("stiff", 1e-7)])
+@pytest.mark.parametrize("window", [(0.0, 0.5), (0.0123, 0.3771)])
+def test_reduced_knee_window_statistics_match_quadrature_of_the_closed_form(solver, tol,
+                                                                              window):
+    """mean, rms, min and max over a window, against scipy's adaptive quadrature of the
+    exact solution (matrix exponential) and a dense search for its extremes."""
+    from scipy.integrate import quad_vec
+    V, tau, i0, w0, theta = 3.0, 12.0, 0.5, -1.0, 0.852
+    over = {"theta_k": theta, "V": V, "tau_ext": tau, "i0": i0, "omega0": w0}
+    res = simulate(load(os.path.join(MODELS, "knee_reduced.yaml")), 0.5, overrides=over,
+                   solver=solver, samples=11, window=window)
+    A, b, p = reduced_reference(theta, V, tau)
+
+    def signals(t):
+        i, w = ref.affine_solution(A, b, np.array([i0, w0]), float(t))
+        return np.array([i, w, p["Rm"] * i * i, i * i, w * w, (p["Rm"] * i * i) ** 2])
+
+    t0, t1 = window
+    I, _ = quad_vec(signals, t0, t1, epsabs=1e-14, epsrel=1e-14)
+    mean, sq = I[:3] / (t1 - t0), I[3:] / (t1 - t0)
+    for k, name in enumerate(("Lm.f", "Jeq.f", "Rm.p")):
+        assert res.mean(name) == pytest.approx(mean[k], rel=tol), name
+        assert res.rms(name) == pytest.approx(np.sqrt(sq[k]), rel=tol), name
+    grid = np.linspace(t0, t1, 20001)
+    vals = np.array([signals(t)[:3] for t in grid]).T
+    for k, name in enumerate(("Lm.f", "Jeq.f", "Rm.p")):
+        span = vals[k].max() - vals[k].min()
+        assert res.max(name) == pytest.approx(vals[k].max(), abs=1e-6 * span), name
+        assert res.min(name) == pytest.approx(vals[k].min(), abs=1e-6 * span), name
+        assert res.max(name) >= vals[k].max() - 1e-12 * span     # never below a true value
+    assert_energy_balance(res, 1e-12 if solver == "exact" else ENERGY_RTOL)
 
 
 def lagrange_rhs():
@@ -51,7 +94,7 @@ def lagrange_rhs():
 def test_full_knee_matches_independent_lagrange_integration(V, tau, theta0):
     over = {"V": V, "tau_ext": tau, "theta0": theta0}
     res = simulate(load(os.path.join(MODELS, "knee_full.yaml")), 0.4, overrides=over,
-                   n_samples=81)
+                   samples=81)
     f = lagrange_rhs()
     P = list(ref.TABLE_I.values())
     sol = solve_ivp(f, (0, 0.4), [theta0, 0.0, 0.0], args=(V, tau, P), method="Radau",
@@ -77,8 +120,9 @@ def test_new_parameter_values_do_not_rederive():
     spec = load(os.path.join(MODELS, "knee_full.yaml"))
     first = compile_model(spec)
     again = compile_model(spec.with_parameters({"Rm": 2.0, "theta0": 1.0}))
-    assert again.equations is first.equations and again.code is first.code
+    assert again.runtime is first.runtime
     assert again.compile_seconds == 0.0
+    assert again.values()["Rm"] == 2.0 and first.values()["Rm"] == 1.6
 
 
 def test_same_structure_other_numbers_uses_its_own_numbers():
@@ -88,16 +132,5 @@ def test_same_structure_other_numbers_uses_its_own_numbers():
     c = simulate(base, 0.05, overrides={"V": 2.0})
     np.testing.assert_allclose(b["Lm.f"], c["Lm.f"], rtol=1e-12)
     assert not np.allclose(a["Lm.f"][-1], b["Lm.f"][-1])
-    with pytest.raises(Exception, match="no parameter named nope"):
+    with pytest.raises(Exception, match="nope: no parameter"):
         simulate(base, 0.05, overrides={"nope": 1.0})
-
-
-def test_window_ledger_and_means():
-    res = simulate(load(os.path.join(MODELS, "knee_reduced.yaml")), 1.0, window=(0.25, 0.75))
-    led = res.ledger_over((0.25, 0.75))
-    assert (led.t0, led.t1) == (0.25, 0.75)
-    assert abs(led.residual) <= ENERGY_RTOL * led.scale
-    # the whole-run ledger is the sum of its parts
-    a, b, c = (res.ledger_over(w) for w in [(0.0, 0.25), (0.25, 0.75), (0.75, 1.0)])
-    assert a.total_supplied + b.total_supplied + c.total_supplied == \
-        pytest.approx(res.ledger.total_supplied, rel=1e-12)

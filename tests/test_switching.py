@@ -19,7 +19,7 @@ import pytest
 
 from bondgraph import Model, load, simulate
 from bondgraph.model import SignalSpec
-from bondgraph.hybrid import JumpWarning, switched_model
+from bondgraph import JumpWarning, compile_model
 from tests.reference import knee as ref
 from tests.reference.ngspice import run_braking
 
@@ -34,9 +34,9 @@ def run(over, periods=20, per_period=4, solver="auto", t_min=0.01):
     T = 1.0 / over["f_pwm"]
     n_per = max(periods, int(np.ceil(t_min / T)))
     t_end = n_per * T
-    window = (t_end - 10 * T, t_end)
+    window = (max(0.0, t_end - 10 * T), t_end)
     res = simulate(METERED, t_end, overrides=over, window=window, solver=solver,
-                   n_samples=n_per * per_period + 1)
+                   samples=n_per * per_period + 1)
     return res, window
 
 
@@ -56,8 +56,7 @@ CASES = [  # (f_pwm, duty, omega_k, V_uc0): capacitor below and above the back-E
 def test_pwm_braking_matches_ngspice(f, duty, omega, vuc):
     over = {"f_pwm": f, "duty": duty, "omega_k": omega, "V_uc0": vuc}
     res, w = run(over)
-    p = dict(zip(switched_model(BRAKING).table.names,
-                 switched_model(BRAKING).parameter_vector(over)))
+    p = compile_model(BRAKING).values(over)
     emf = p["keq"] * omega
     assert (emf > vuc + 2 * p["V_f"]) == (vuc == 12.0)      # both regimes covered
     ng = run_braking(emf=emf, f_pwm=f, duty=duty, V_uc0=vuc, t_end=res.t[-1], window=w,
@@ -86,8 +85,7 @@ def test_duty_one_is_shorted_leads_eq12_eq14(theta):
     over = {"f_pwm": 1000.0, "duty": 1.0, "theta_k": theta, "omega_k": w, "R_on": 1e-6,
             "V_f": 50.0, "V_uc0": 0.0}
     res = simulate(BRAKING, 0.02, overrides=over)
-    sm = switched_model(BRAKING)
-    p = dict(zip(sm.table.names, sm.parameter_vector(over)))
+    p = compile_model(BRAKING).values(over)
     want = ref.reduced_parameters_numeric(theta)
     r_par = 1 / (1 / p["R_on"] + 1 / p["R_leak"])
     r_loop = ref.TABLE_I["Rm"] + 2 * r_par
@@ -126,8 +124,7 @@ def test_duty_zero_is_open_leads_eq11(theta):
     w = 0.5
     over = {"f_pwm": 1000.0, "duty": 0.0, "theta_k": theta, "omega_k": w, "V_uc0": 20.0}
     res = simulate(BRAKING, 0.02, overrides=over)
-    sm = switched_model(BRAKING)
-    p = dict(zip(sm.table.names, sm.parameter_vector(over)))
+    p = compile_model(BRAKING).values(over)
     want = ref.reduced_parameters_numeric(theta)
     emf = want["keq"] * w
     i = open_leads_current(emf, ref.TABLE_I["Rm"], p["R_leak"], p["V_f"], p["R_d"])
@@ -190,10 +187,9 @@ def test_swing_duty_one_follows_lagrange_with_shorted_leads():
     from scipy.integrate import solve_ivp
     spec = load(os.path.join(MODELS, "pwm_swing.yaml"))
     over = {"duty": 1.0, "V_f": 500.0}
-    res = simulate(spec, 0.15, overrides=over, solver="auto", n_samples=151)
+    res = simulate(spec, 0.15, overrides=over, solver="auto", samples=151)
     assert res.success and res.stats["engine"] == "stiff"     # the MTF makes it nonlinear
-    sm = switched_model(spec)
-    p = dict(zip(sm.table.names, sm.parameter_vector(over)))
+    p = compile_model(spec).values(over)
     s = ref.paper_symbols()
     didt, dwdt = ref.lagrange_full_knee(s)
     r_par = 1 / (1 / p["R_on"] + 1 / p["R_leak"])
@@ -211,7 +207,7 @@ def test_swing_duty_one_follows_lagrange_with_shorted_leads():
 
 def test_swing_braked_by_pwm_balances_energy():
     spec = load(os.path.join(MODELS, "pwm_swing.yaml"))
-    res = simulate(spec, 0.01, solver="stiff", n_samples=101)
+    res = simulate(spec, 0.01, solver="stiff", samples=101)
     assert res.success and res.stats["n_mode_switches"] >= 128
     assert res.ledger.supplied["gravity"] > 0 and res.ledger.stored["Cuc"] > 0
     assert_balanced(res)

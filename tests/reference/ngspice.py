@@ -1,13 +1,14 @@
 """Independent ngspice reference for the PWM-braking circuit of Tucker & Fite 2010 (Sec. IV, Fig. 6).
 
 This module does *not* import ``bondgraph``: it builds a SPICE netlist, runs ``ngspice -b`` in a
-temporary directory, and reads back ngspice's own waveforms, so that our simulator can be checked
-against a completely separate solver.
+temporary directory and reads back ngspice's own waveforms, so that our simulator can be checked
+against a completely separate solver.  The generic pieces (PWM gate, switch and diode models,
+runner, raw reader, window statistics) are reused by ``tests/reference/boost.py``.
 
 Circuit ("dynamometer case")
 ----------------------------
 The knee is driven at an imposed constant speed, so the motor is a back-EMF source ``E = keq*omega_k``
-(passed as ``emf``, volts) in series with the coil resistance ``Rm`` and inductance ``Lm``::
+(``emf``, volts) in series with the coil resistance ``Rm`` and inductance ``Lm``::
 
                  RAIL ---------------+--------------+
                    |                 |              |
@@ -20,112 +21,75 @@ The knee is driven at an imposed constant speed, so the motor is a back-EMF sour
         |          |                 |              |
        GND --------+-----------------+--------------+
 
-* Motor between terminals A and B.  Orientation: a positive ``emf`` drives current *out of A*
-  through the external circuit and back *into B*.  ``i_motor`` is the current through ``Lm`` in
-  that orientation (positive = out of terminal A), i.e. the "generated" current.
-* Q1 (drain A, source GND) and Q2 (drain B, source GND) are driven by ONE PWM command of frequency
-  ``f_pwm`` and duty ``duty``, phase 0: ON during ``[k T, k T + duty T)``, OFF for the rest of each
-  period ``T = 1/f_pwm``.  Each channel is an ngspice voltage-controlled switch (``S`` element,
-  ``.model sw``: RON = ``R_on``, ROFF = ``R_OFF_SWITCH`` = 1e9 ohm, VT = 0.5 V, VH = 0) controlled by a
-  0/1 V ``PULSE`` source with rise = fall = ``t_edge`` (default 1 ns, clipped to 1e-4 T).
-  The switch changes state where the ramp crosses 0.5 V, i.e. ``t_edge/2`` after the ideal edge
-  (0.5 ns: about 2e-5 of a 25.6 kHz period).  ``duty <= 0`` and ``duty >= 1`` use a DC gate.
-* Each MOSFET has its body diode in parallel (anode = source = GND, cathode = drain).
-* The other half-bridge is off; only its body diodes remain: D3 (anode A, cathode RAIL) and
-  D4 (anode B, cathode RAIL).
-* Ultracapacitor ``Cuc`` between RAIL and GND, initial voltage ``V_uc0`` (``IC=`` + ``uic``).
+* A positive ``emf`` drives current *out of A* through the external circuit and back into B;
+  ``i_motor`` (through ``Lm``) is positive in that direction (the generated current).
+* Q1 (A->GND) and Q2 (B->GND) follow ONE PWM command, phase 0: ON during ``[kT, kT + duty T)``.
+  Each channel is a voltage-controlled switch (``.model sw``: RON = ``R_on``, ROFF = 1e9 ohm,
+  VT = 0.5 V, VH = 0.1 V: on above 0.6 V, off below 0.4 V) driven by a 0/1 V ``PULSE`` with
+  rise = fall = ``t_edge``: the state flips ``EDGE_DELAY * t_edge`` = 0.6 ``t_edge`` after each
+  ideal edge, so the on-time is exactly ``duty T``.  ``duty`` 0 or 1: DC gate.  (With VH = 0,
+  ngspice-39 sometimes stops with "Timestep too small ... trouble with swch-instance" at an
+  edge where a diode commutates: 12 of 40 boost start-ups (t_edge 0.1-2 ns, V_c0 0-22 V);
+  VH = 0.1 V fixed all of them and moves braking results by <= 2e-6.)
+* Each MOSFET has its body diode (GND -> drain); of the idle half-bridge only D3 (A->RAIL) and
+  D4 (B->RAIL) remain.  Ultracapacitor ``Cuc`` from RAIL to GND, ``IC=V_uc0`` + ``uic``.
 
-With the switches ON the leads are shorted (upper damping bound).  With them OFF, current flows
-only while ``E > v_uc + 2 V_f`` (+ the ohmic drops), along A -> D3 -> Cuc -> Q2 body diode -> B;
-otherwise the leads are effectively open (lower bound).
-
-Diode model
------------
-Our simulator's diode is ideal: open when off, ``V_f`` in series with ``R_d`` when on.  This
-ngspice build (Debian ngspice-39) ships the XSPICE ``sidiode`` code model in ``analog.cm``, which
-is piecewise linear, so it is used::
-
-    .model dideal sidiode(ron=R_d roff=R_OFF_DIODE vfwd=V_f vrev=1e6 rrev=R_OFF_DIODE)
-
-with ``epsilon = 0`` (the default: a sharp kink).  Measured (DC sweeps) on this build:
-``i = v/roff`` for ``v < V_f`` and ``i = V_f/roff + (v - V_f)/R_d`` above, exactly.  The optional
-``epsilon`` smoothing is deliberately NOT used: in ngspice-39 it is not C0-continuous (inside
-``[V_f, V_f+eps]`` it returns ``x^2/(2 R_d eps)``, which reaches only half of the ideal
-``eps/R_d`` at the upper end and then jumps), so it would bias the current by up to
-``eps/(2 R_d)`` amps.  Residual mismatch with the ideal diode:
-
-* off-state leakage ``v/roff`` with ``roff = 1e9`` ohm: ~1e-8 A at 12 V reverse bias, i.e.
-  ~1e-9 relative to ampere-level currents, and a capacitor self-discharge time constant of
-  ~5e9 s (C_uc = 10 F through ~5e8 ohm of off-state paths).  Negligible.
-* in the on state an extra ``V_f/roff`` ~ 7e-10 A.  Negligible.
-* reverse breakdown is pushed to 1e6 V (never reached).
-The switches' ROFF = 1e9 ohm adds the same order of leakage.
-
-Sign conventions of the returned arrays
----------------------------------------
-``i_motor``  current through Lm, positive out of terminal A (generated current).
-``v_uc``     V(RAIL) - V(GND).
-``v_a``, ``v_b`` terminal voltages w.r.t. GND.
-With ``probes=True`` (default) zero-volt sense sources give element currents, each positive in the
-element's conducting direction: ``i_q1``/``i_q2`` channel drain->source, ``i_d1``/``i_d2`` body
-diodes GND->A / GND->B, ``i_d3``/``i_d4`` A->RAIL / B->RAIL.  ``i_cuc`` (RAIL->GND through Cuc)
-is ``i_d3 + i_d4`` by KCL: a probe in series with a farad-size capacitor reads round-off (ngspice
-takes femtosecond steps at switch events, where the trapezoidal companion current
-``2C/h*(v_n - v_n-1)`` is quantized at ``eps*v*2C/h``, amperes); ``v_uc`` itself is accurate.
-The sense sources add 6 branch unknowns but no physics; ``probes=False`` gives the minimal
-netlist (e.g. for timing).
-
-Defaults (override any of them)
--------------------------------
-``Rm = 1.6`` ohm, ``Lm = 3.29e-4`` H (Table I); ``R_on = 0.05`` ohm; ``V_f = 0.7`` V;
-``R_d = 0.01`` ohm; ``C_uc = 10`` F (a 5 A charging current moves it by only 25 mV in 50 ms, so
-the operating point is nearly constant over a run); ``t_step = None`` -> ``T/200``.
-``emf``, ``f_pwm``, ``duty``, ``V_uc0`` and ``t_end`` have no default.
-
-Accuracy settings
------------------
-``.options reltol=1e-5 abstol=1e-9 vntol=1e-7 chgtol=1e-16 method=trap`` (``reltol`` is
-configurable, ``<= 1e-4`` recommended), ``.tran`` with maximum internal step
-``min(t_step, T/200, (Lm/Rm)/100)``: at 25.6 kHz that is ~0.2 us, ~1/1000 of the electrical time
-constant Lm/Rm ~ 0.2 ms.  Every PWM edge is a breakpoint of the PULSE source, so switch
-transitions are hit exactly.  Diode turn-on/off instants are NOT breakpoints: each one falls
-inside one internal step, a local error bounded by the max step.  XSPICE devices also make
-ngspice reduce ``trtol`` to 1 (tighter truncation-error control).  ``max_step`` overrides the
-step rule.  Cost: at each gate edge ngspice restarts from femtosecond steps and doubles back up
-(~20 extra points per edge), so a 25.6 kHz run has ~1.2x the points of the max-step grid; 0.1 s
-of it takes ~2.3 s of ngspice wall time on this machine (see bench/bench_ngspice.py).
-
-What a comparison can expect
+Diode model, signs, defaults
 ----------------------------
-Measured with the default settings (tests/test_ngspice_reference.py):
+The simulator's diode is ideal (open, or ``V_f`` in series with ``R_d``); ngspice-39's XSPICE
+``sidiode(ron=R_d roff=1e9 vfwd=V_f vrev=1e6 rrev=1e9)`` with ``epsilon = 0`` is exactly that
+piecewise-linear law (measured), plus 1e9-ohm leakage (~1e-8 A at 12 V).  ``epsilon > 0`` is NOT
+C0-continuous in ngspice-39 (inside ``[V_f, V_f+eps]`` it gives ``x^2/(2 R_d eps)``, then jumps).
+``i_motor`` as above, ``v_uc`` = V(RAIL), ``v_a``, ``v_b`` terminal voltages; with ``probes``
+(default) zero-volt sources give currents in each element's conducting direction: ``i_q1``/
+``i_q2`` channels drain->source, ``i_d1``/``i_d2`` body diodes GND->A / GND->B, ``i_d3``/``i_d4``
+A->RAIL / B->RAIL; ``i_cuc = i_d3 + i_d4`` (KCL: a probe in series with a farad-size capacitor
+reads round-off at the femtosecond steps ngspice takes at switch events).  ``probes=False`` gives
+the minimal netlist (timing).  Defaults: ``Rm = 1.6`` ohm, ``Lm = 3.29e-4`` H (Table I),
+``R_on = 0.05`` ohm, ``V_f = 0.7`` V, ``R_d = 0.01`` ohm, ``C_uc = 10`` F.
 
-* Waveforms.  The internal step is pinned at the max step almost everywhere (reltol has no visible
-  effect), so the error is that of the trapezoidal rule at that step: about
-  ``(h/tau)^2/30`` relative for an RL transient, i.e. ~3e-6 with ``h = tau/100`` (checked against
-  the exact RL step and series-RLC responses to <1e-5 of the peak current).  Pointwise comparison
-  with another simulator near a PWM edge must allow a time shift of ``t_edge/2`` plus either
-  solver's step; compare window means rather than samples.
-* Window means over an integer number of PWM periods in periodic steady state (frozen v_uc):
-  mean current and mean emf power match the piecewise-exponential closed form to ~1e-6..6e-6
-  relative, mean capacitor power and efficiency to ~5e-6..1.5e-5, in continuous and in
-  discontinuous conduction, from 1 kHz to 25.6 kHz.  Halving the max step at 25.6 kHz moves the
-  means by ~1e-9 (current) and ~1e-7 (capacitor power); ``max_step = T/20`` still stays within
-  ~5e-6.  A tolerance of ~1e-4 relative between two accurate solvers is therefore safe; the
-  differences to expect come from (a) diode turn-on/turn-off instants inside a step
-  (discontinuous conduction), (b) the slow drift of v_uc during a run (compare the same window,
-  or use a large C_uc: with 10 F and ~5 A, v_uc rises ~2.5 mV per 5 ms, which moves the charging
-  current by ~1e-3 relative between early and late windows), (c) the ``t_edge/2`` edge shift
-  (cancels in whole-period means), (d) the ~1e-8 A roff leakage.
-* Energy balance on ngspice's own waveforms (emf energy = Rm i^2 + R_on i^2 + V_f i + R_d i^2 +
-  change of Lm and Cuc energy) closes to ~1e-6 relative in continuous conduction and ~3e-5 in
-  discontinuous conduction (the diode kinks between samples).
-* ``mean_power_cap`` is a difference of two large capacitor energies divided by the window; v_uc
-  comes from the float64 binary raw file, so round-off is ~1e-13 relative of ``C v^2``, negligible.
+Numerics
+--------
+``.options reltol=1e-5 abstol=1e-9 vntol=1e-7 chgtol=1e-16 method=trap``.  Max step
+``h = min(T/200, min(duty, 1-duty) T/80, tau/k, t_step)``, ``tau = Lm/Rm`` (0.2 ms), ``k = 200``
+if ``T < 25 tau`` (f > 194 Hz) else 100.  ngspice's step is pinned at ``h`` almost everywhere:
+its waveform error is the trapezoidal rule's, ~``(h/tau)^2/30`` (<1e-5 of the peak vs the exact
+RL step and RLC responses).  Window statistics are trapezoidal on ngspice's points (squares as
+the trapezoid of ``y^2``, products as the trapezoid of ``v*i``, ends interpolated).  That is
+accurate for means at ``T/200, tau/100`` (the earlier rule), but the trapezoid of ``y^2`` errs by
+``~(h^2/12) sum |jumps of (y^2)'|``: the RMS was off by up to 2.4e-5 (DCM, 1.6-3.2 kHz, duty 0.3)
+and 1.3e-4 (duty 0.1: ~20 steps per on-interval).  The ``duty T/80`` and ``tau/200`` terms are
+there for the RMS (1-2x the points where they bind; 25.6 kHz at duty 0.5 keeps T/200).
+``t_edge`` defaults to ``min(1 ns, 1e-3 h)``, at most ``1e-4 T``: the step across a switch flip
+acts as if the flip were at its midpoint, and those steps differ between rising and falling
+edges by ~0.1 ``t_edge`` (1 ns edges: on-time 0.08 ns short, mean current -1.1e-5 at 25.6 kHz,
+duty 0.3; now ~1e-6).  ``t_edge = 1e-11`` with ``h = 2 us`` displaced edges (2e-4 errors).
+``max_step`` / ``t_edge`` override the rules.  Diode kinks are not breakpoints (each falls inside
+a step).  Cost: ~1.2x the max-step grid (femtosecond restarts at edges); 0.1 s at 25.6 kHz takes
+~2.3 s (bench/bench_ngspice.py).
 
-Output is read from an ngspice *binary raw* file written with ``write`` (float64, all accepted
-time points, no interpolation); an ASCII raw file is parsed too.  ``wall_seconds`` is measured
-around the subprocess (includes ngspice start-up, ~tens of ms); ``ngspice_stats`` holds
-``rusage`` numbers (analysis time, time points, iterations) parsed from ngspice's stdout.
+Measured accuracy (vs closed forms with v_uc frozen: tests/test_ngspice_reference.py)
+--------------------------------------------------------------------------------------
+Max relative error over duty 0.1-0.9, CCM and DCM, windows ending inside intervals or 1 ns
+from an edge (``min``/``max`` relative to the peak)::
+
+    f (Hz)     100    200    400    800   1600   3200   6400  12800  25600
+    mean      1.3e-6 9e-7   8e-7   5e-7   4e-7   6e-7   6e-7   7e-7   1.8e-6
+    rms       5.0e-6 2.2e-6 4.4e-6 9.4e-6 1.2e-5 9.4e-6 6.0e-6 4.9e-6 6.2e-6
+    min/max   4e-7   5e-7   9e-7   1.0e-6 1.0e-6 7e-7   5e-7   5e-7   8e-7
+
+``mean_power_rm`` twice the rms error (2.5e-5 at most); diode powers <= 7e-6; switch powers the
+same plus the 1e9-ohm off-state dissipation in ``v*i`` (~1.6e-7 W per switch at 12.7 V).  Duty 1
+RL step (any window): mean, RMS <= 3e-6.  ``power_residual`` (emf power minus every element's
+``v*i`` and the Lm, Cuc energy rates) ~1e-6 of the emf power (CCM), ~3e-5 (DCM).
+``mean_power_cap`` (energy difference) loses accuracy for a huge ``C_uc``: v_uc carries ~eps v of
+round-off per step, i.e. ~``C eps v`` of charge at each femtosecond step: with 1e4 F it was off by
+up to 4e-3 (25.6 kHz, DCM); ``mean_power_cap_vi`` stays within 3e-6.  With 10 F both agree to 1e-5.
+
+ngspice behaviour to know: with ``uic`` ngspice-39 does not write t = 0 (the raw file starts at
+the first step, ~1e-11 s); the t = 0 row is rebuilt from the initial conditions (states) and a
+linear extrapolation of the first two samples.  A breakpoint may be written twice: duplicates are
+dropped.  ``wall_seconds`` includes ngspice's start-up (~tens of ms).
 """
 
 from __future__ import annotations
@@ -142,13 +106,11 @@ from typing import Any
 import numpy as np
 
 __all__ = [
-    "DEFAULTS",
-    "NgspiceError",
-    "braking_netlist",
-    "read_raw",
-    "run_braking",
-    "ngspice_available",
-    "window_integral",
+    "DEFAULTS", "NgspiceError", "braking_netlist", "read_raw", "run_braking", "ngspice_available",
+    "window_integral", "window_mean", "window_rms", "window_extrema", "check_window",
+    "default_window", "pwm_step", "default_edge", "pwm_gate", "switch_model", "sidiode_model",
+    "options_line", "control_block", "run_netlist", "clean_vectors", "R_OFF_SWITCH", "R_OFF_DIODE",
+    "EDGE_DELAY",
 ]
 
 #: Default circuit parameters (callers override any of them).
@@ -162,6 +124,7 @@ DEFAULTS: dict[str, float] = {
 }
 
 R_OFF_SWITCH = 1e9   # ohm, channel off-resistance
+EDGE_DELAY = 0.6     # switch flips 0.6 t_edge after an ideal edge (vt 0.5 V +- vh 0.1 V)
 R_OFF_DIODE = 1e9    # ohm, diode off-resistance (sidiode roff and rrev)
 V_REV_DIODE = 1e6    # V, sidiode reverse breakdown pushed out of reach
 
@@ -192,110 +155,125 @@ def _check(name: str, value: float, *, positive: bool = False, nonneg: bool = Fa
     return v
 
 
-def _max_step(f_pwm: float, Rm: float, Lm: float, t_step: float | None) -> float:
+# ----------------------------------------------------------------------------- netlist pieces
+
+def pwm_step(f_pwm: float, duty: float, *taus: float) -> float:
+    """Default max step: ``min(T/200, min(duty, 1-duty) T/80)`` and, for each time constant,
+    ``tau/200`` if ``T < 25 tau`` (transients fill the period) else ``tau/100``."""
     T = 1.0 / f_pwm
     h = T / 200.0
-    if Rm > 0:
-        h = min(h, (Lm / Rm) / 100.0)
-    if t_step is not None:
-        h = min(h, t_step)
+    for tau in taus:
+        if tau > 0 and math.isfinite(tau):
+            h = min(h, tau / (200.0 if T < 25.0 * tau else 100.0))
+    if 0.0 < duty < 1.0:
+        h = min(h, min(duty, 1.0 - duty) * T / 80.0)
     return h
 
 
+def default_edge(f_pwm: float, h_max: float, t_edge: float | None) -> float:
+    """Gate edge: ``t_edge`` or ``min(1 ns, 1e-3 h_max)``, clipped to ``1e-4 T``."""
+    te = min(1e-9, 1e-3 * h_max) if t_edge is None else _check("t_edge", t_edge, positive=True)
+    return min(te, 1e-4 / f_pwm)
+
+
+def pwm_gate(f_pwm: float, duty: float, t_edge: float, node: str = "g", name: str = "VG") -> str:
+    """0/1 V gate source: ON (above the switches' 0.5 V threshold) during ``[kT, kT + duty T)``.
+
+    The PULSE rises from ``kT`` to ``kT + t_edge`` and falls from ``kT + duty T`` to
+    ``kT + duty T + t_edge``: the switch (:func:`switch_model`) flips ``EDGE_DELAY * t_edge``
+    after both ideal edges, so the on-time is exactly ``duty T``.  ``duty`` 0 / 1 give a DC gate.
+    """
+    T = 1.0 / f_pwm
+    if not 0.0 <= duty <= 1.0:
+        raise ValueError(f"duty must be in [0, 1], got {duty!r}")
+    if duty <= 0.0:
+        return f"{name} {node} 0 DC 0"
+    if duty >= 1.0:
+        return f"{name} {node} 0 DC 1"
+    pw = duty * T - t_edge   # flat top: the fall starts at duty*T
+    if pw <= 0:
+        raise ValueError(f"duty*T = {duty * T:g} s is shorter than the gate edge {t_edge:g} s")
+    if (1.0 - duty) * T <= t_edge:
+        raise ValueError(f"(1-duty)*T = {(1 - duty) * T:g} s is shorter than the gate edge")
+    te = _fmt(t_edge)
+    return f"{name} {node} 0 PULSE(0 1 0 {te} {te} {_fmt(pw)} {_fmt(T)})"
+
+
+def switch_model(name: str, R_on: float) -> str:
+    """``.model`` of the ideal voltage-controlled switch: on above 0.6 V, off below 0.4 V."""
+    return f".model {name} sw(vt=0.5 vh=0.1 ron={_fmt(R_on)} roff={_fmt(R_OFF_SWITCH)})"
+
+
+def sidiode_model(name: str, V_f: float, R_d: float) -> str:
+    """``.model`` of the piecewise-linear XSPICE diode (``V_f``, ``R_d``, 1e9 ohm off)."""
+    return (f".model {name} sidiode(ron={_fmt(R_d)} roff={_fmt(R_OFF_DIODE)} vfwd={_fmt(V_f)}"
+            f" vrev={_fmt(V_REV_DIODE)} rrev={_fmt(R_OFF_DIODE)})")
+
+
+def options_line(reltol: float) -> str:
+    """The accuracy ``.options`` shared by the reference netlists."""
+    return (f".options reltol={_fmt(reltol)} abstol=1e-9 vntol=1e-7 chgtol=1e-16"
+            " method=trap itl4=100")
+
+
+def control_block(h_print: float, t_end: float, h_max: float, vecs: list[str],
+                  raw_path: str) -> list[str]:
+    """``.control`` lines: binary raw file of ``vecs``, ``uic`` transient, rusage, quit."""
+    if not raw_path or any(c.isspace() or c in "\"'" for c in raw_path):
+        raise ValueError(f"raw_path must be non-empty, without spaces or quotes: {raw_path!r}")
+    return [".control", "set filetype=binary",
+            f"tran {_fmt(h_print)} {_fmt(t_end)} 0 {_fmt(h_max)} uic",
+            f"write {raw_path} {' '.join(vecs)}", "rusage all", "quit", ".endc", ".end"]
+
+
 def braking_netlist(
-    *,
-    emf: float,
-    f_pwm: float,
-    duty: float,
-    V_uc0: float,
-    t_end: float,
-    Rm: float = DEFAULTS["Rm"],
-    Lm: float = DEFAULTS["Lm"],
-    R_on: float = DEFAULTS["R_on"],
-    V_f: float = DEFAULTS["V_f"],
-    R_d: float = DEFAULTS["R_d"],
-    C_uc: float = DEFAULTS["C_uc"],
-    R_leak: float | None = None,
-    t_step: float | None = None,
-    max_step: float | None = None,
-    t_edge: float = 1e-9,
-    reltol: float = 1e-5,
-    probes: bool = True,
+    *, emf: float, f_pwm: float, duty: float, V_uc0: float, t_end: float,
+    Rm: float = DEFAULTS["Rm"], Lm: float = DEFAULTS["Lm"], R_on: float = DEFAULTS["R_on"],
+    V_f: float = DEFAULTS["V_f"], R_d: float = DEFAULTS["R_d"], C_uc: float = DEFAULTS["C_uc"],
+    R_leak: float | None = None, t_step: float | None = None, max_step: float | None = None,
+    t_edge: float | None = None, reltol: float = 1e-5, probes: bool = True,
     raw_path: str = "out.raw",
 ) -> str:
     """Return the ngspice netlist (with a ``.control`` block) of the PWM braking circuit.
 
     All parameters are SI.  ``t_step`` is the ``.tran`` print step and an upper bound on the
-    internal step (default ``T/200``); the internal max step is
-    ``min(t_step, T/200, (Lm/Rm)/100)`` unless ``max_step`` is given (it then replaces the
-    rule: use it to trade accuracy for speed, e.g. in timing comparisons).  ``raw_path`` is where the ``write`` command puts the
-    binary raw file (relative paths are relative to ngspice's working directory).
-    See the module docstring for topology, signs and tolerances. ``R_leak``, if given, adds a
-    resistor from each motor terminal to ground (off-state leakage of the bridge).
+    internal step; the internal max step follows the rule of the module docstring unless
+    ``max_step`` replaces it; ``t_edge`` defaults to ``min(1 ns, 1e-3 max step)``.  ``raw_path``
+    is where ``write`` puts the binary raw file.  ``R_leak``, if given, adds a resistor from each
+    motor terminal to ground (off-state leakage of the bridge).
     """
-    emf = _check("emf", emf)
-    f_pwm = _check("f_pwm", f_pwm, positive=True)
-    duty = _check("duty", duty)
+    emf, duty, V_uc0 = _check("emf", emf), _check("duty", duty), _check("V_uc0", V_uc0)
     if not 0.0 <= duty <= 1.0:
         raise ValueError(f"duty must be in [0, 1], got {duty!r}")
-    V_uc0 = _check("V_uc0", V_uc0)
-    t_end = _check("t_end", t_end, positive=True)
-    Rm = _check("Rm", Rm, nonneg=True)
-    Lm = _check("Lm", Lm, positive=True)
-    R_on = _check("R_on", R_on, positive=True)
-    V_f = _check("V_f", V_f, nonneg=True)
-    R_d = _check("R_d", R_d, positive=True)
-    C_uc = _check("C_uc", C_uc, positive=True)
-    reltol = _check("reltol", reltol, positive=True)
-    if t_step is not None:
-        t_step = _check("t_step", t_step, positive=True)
-    T = 1.0 / f_pwm
-    t_edge = min(_check("t_edge", t_edge, positive=True), 1e-4 * T)
+    Rm, V_f = _check("Rm", Rm, nonneg=True), _check("V_f", V_f, nonneg=True)
+    f_pwm, t_end, Lm, R_on, R_d, C_uc, reltol = (
+        _check(n, v, positive=True) for n, v in (("f_pwm", f_pwm), ("t_end", t_end), ("Lm", Lm),
+                                                 ("R_on", R_on), ("R_d", R_d), ("C_uc", C_uc),
+                                                 ("reltol", reltol)))
     if max_step is not None:
         h_max = _check("max_step", max_step, positive=True)
     else:
-        h_max = _max_step(f_pwm, Rm, Lm, t_step)
-    h_print = t_step if t_step is not None else h_max
-    if not raw_path or any(c.isspace() or c in "\"'" for c in raw_path):
-        raise ValueError(f"raw_path must be non-empty, without spaces or quotes: {raw_path!r}")
-
-    # gate command: 0 V = off, 1 V = on; the switch threshold is 0.5 V
-    if duty <= 0.0:
-        gate = "VG g 0 DC 0"
-    elif duty >= 1.0:
-        gate = "VG g 0 DC 1"
-    else:
-        pw = duty * T - t_edge   # on from t_edge/2 to duty*T + t_edge/2 (50 % crossings)
-        if pw <= 0:
-            raise ValueError(f"duty*T = {duty * T:g} s is shorter than the gate edge {t_edge:g} s")
-        if (1.0 - duty) * T <= t_edge:
-            raise ValueError(f"(1-duty)*T = {(1 - duty) * T:g} s is shorter than the gate edge")
-        gate = (
-            f"VG g 0 PULSE(0 1 0 {_fmt(t_edge)} {_fmt(t_edge)} {_fmt(pw)} {_fmt(T)})"
-        )
+        h_max = pwm_step(f_pwm, duty, Lm / Rm if Rm > 0 else math.inf)
+        if t_step is not None:
+            h_max = min(h_max, _check("t_step", t_step, positive=True))
+    h_print = _check("t_step", t_step, positive=True) if t_step is not None else h_max
+    gate = pwm_gate(f_pwm, duty, default_edge(f_pwm, h_max, t_edge))
 
     # node names for the device ends; with probes, 0 V sense sources sit between them
+    # zero-volt probes, + node first: i(V) is the element's conducting-direction current
+    # (Q1 A->GND, Q2 B->GND, body diodes GND->A / GND->B, D3 A->RAIL, D4 B->RAIL)
+    probe = {"q1": ("sq1", "0"), "q2": ("sq2", "0"), "d1": ("0", "sd1"), "d2": ("0", "sd2"),
+             "d3": ("a", "sd3"), "d4": ("b", "sd4")}
     if probes:
-        n_q1, n_q2 = "sq1", "sq2"
-        n_d1, n_d2, n_d3, n_d4 = "sd1", "sd2", "sd3", "sd4"
-        sense = [
-            "* zero-volt current probes (positive = element's conducting direction)",
-            "VPQ1 sq1 0 DC 0",      # Q1 channel A -> GND
-            "VPQ2 sq2 0 DC 0",      # Q2 channel B -> GND
-            "VPD1 0 sd1 DC 0",      # Q1 body diode GND -> A
-            "VPD2 0 sd2 DC 0",      # Q2 body diode GND -> B
-            "VPD3 a sd3 DC 0",      # D3 A -> RAIL
-            "VPD4 b sd4 DC 0",      # D4 B -> RAIL
-        ]
+        n_q1, n_q2, n_d1, n_d2, n_d3, n_d4 = "sq1", "sq2", "sd1", "sd2", "sd3", "sd4"
+        sense = [f"VP{k.upper()} {a} {b} DC 0" for k, (a, b) in probe.items()]
     else:
         n_q1 = n_q2 = n_d1 = n_d2 = "0"
-        n_d3, n_d4 = "a", "b"
-        sense = []
-
+        n_d3, n_d4, sense = "a", "b", []
     vecs = ["time", "i(lm)", "v(rail)", "v(a)", "v(b)"]
-    if probes:
-        vecs += ["i(vpq1)", "i(vpq2)", "i(vpd1)", "i(vpd2)", "i(vpd3)", "i(vpd4)"]
-
+    vecs += [f"i(vp{k})" for k in probe] if probes else []
+    leak = [] if R_leak is None else [
+        "* terminal leakage to ground", f"RLKA a 0 {_fmt(R_leak)}", f"RLKB b 0 {_fmt(R_leak)}"]
     lines = [
         "* PWM braking of a DC motor into an ultracapacitor (Tucker & Fite 2010, Fig. 6)",
         f"* emf={emf!r} Rm={Rm!r} Lm={Lm!r} f_pwm={f_pwm!r} duty={duty!r} R_on={R_on!r}",
@@ -308,33 +286,18 @@ def braking_netlist(
         gate,
         f"SQ1 a {n_q1} g 0 swch",
         f"SQ2 b {n_q2} g 0 swch",
-        f".model swch sw(vt=0.5 vh=0 ron={_fmt(R_on)} roff={_fmt(R_OFF_SWITCH)})",
+        switch_model("swch", R_on),
         "* body diodes (anode GND, cathode drain) and the other half-bridge's diodes",
         f"AD1 {n_d1} a dideal",
         f"AD2 {n_d2} b dideal",
         f"AD3 {n_d3} rail dideal",
         f"AD4 {n_d4} rail dideal",
-        (
-            f".model dideal sidiode(ron={_fmt(R_d)} roff={_fmt(R_OFF_DIODE)} vfwd={_fmt(V_f)}"
-            f" vrev={_fmt(V_REV_DIODE)} rrev={_fmt(R_OFF_DIODE)})"
-        ),
+        sidiode_model("dideal", V_f, R_d),
         "* ultracapacitor",
         f"CUC rail 0 {_fmt(C_uc)} IC={_fmt(V_uc0)}",
-        *([] if R_leak is None else ["* terminal leakage to ground",
-                                     f"RLKA a 0 {_fmt(R_leak)}", f"RLKB b 0 {_fmt(R_leak)}"]),
-        *sense,
-        (
-            f".options reltol={_fmt(reltol)} abstol=1e-9 vntol=1e-7 chgtol=1e-16"
-            " method=trap itl4=100"
-        ),
-        ".control",
-        "set filetype=binary",
-        f"tran {_fmt(h_print)} {_fmt(t_end)} 0 {_fmt(h_max)} uic",
-        f"write {raw_path} {' '.join(vecs)}",
-        "rusage all",
-        "quit",
-        ".endc",
-        ".end",
+        *leak, *sense,
+        options_line(reltol),
+        *control_block(h_print, t_end, h_max, vecs, raw_path),
     ]
     return "\n".join(lines) + "\n"
 
@@ -420,9 +383,7 @@ def _parse_rusage(stdout: str) -> dict[str, float]:
     stats: dict[str, float] = {}
     for line in stdout.splitlines():
         key, sep, val = line.partition("=")
-        if not sep:
-            continue
-        name = _RUSAGE_KEYS.get(key.strip())
+        name = _RUSAGE_KEYS.get(key.strip()) if sep else None
         if name is None:
             continue
         try:
@@ -432,10 +393,89 @@ def _parse_rusage(stdout: str) -> dict[str, float]:
     return stats
 
 
-# ----------------------------------------------------------------------------- post-processing
+# ----------------------------------------------------------------------------- runner
 
-def window_integral(t: np.ndarray, y: np.ndarray, t0: float, t1: float) -> float:
-    """Trapezoidal integral of samples ``y(t)`` over ``[t0, t1]`` (endpoints interpolated)."""
+def run_netlist(netlist: str, *, cir_name: str = "circuit.cir", raw_name: str = "out.raw",
+                ngspice: str = "ngspice", timeout: float = 600.0,
+                keep_dir: str | None = None) -> dict[str, Any]:
+    """Run ``ngspice -b`` on ``netlist`` (which must ``write`` to ``raw_name``); read the raw file.
+
+    Works in a temporary directory (removed afterwards) unless ``keep_dir`` is given, where the
+    netlist, raw file and ngspice's stdout/stderr are kept.  Returns ``{"vectors": {name: array},
+    "wall_seconds", "ngspice_stats", "stdout", "stderr"}``.  Raises :class:`NgspiceError` if
+    ngspice is missing, times out, exits with an error, reports one, or writes no raw file.
+    """
+    exe = shutil.which(ngspice)
+    if exe is None:
+        raise NgspiceError(f"ngspice executable {ngspice!r} not found on PATH "
+                           "(Debian/Ubuntu: apt-get install ngspice)")
+    tmp = None
+    if keep_dir is None:
+        tmp = tempfile.TemporaryDirectory(prefix="ngspice_ref_")
+        workdir = tmp.name
+    else:
+        workdir = keep_dir
+        os.makedirs(workdir, exist_ok=True)
+    try:
+        raw = os.path.join(workdir, raw_name)
+        if os.path.exists(raw):
+            os.remove(raw)
+        with open(os.path.join(workdir, cir_name), "w") as fh:
+            fh.write(netlist)
+        start = time.perf_counter()
+        try:
+            proc = subprocess.run([exe, "-b", cir_name], cwd=workdir, capture_output=True,
+                                  text=True, timeout=timeout, stdin=subprocess.DEVNULL)
+        except subprocess.TimeoutExpired as exc:
+            raise NgspiceError(f"ngspice timed out after {timeout} s") from exc
+        wall = time.perf_counter() - start
+        if keep_dir is not None:
+            for ext, text in (("stdout", proc.stdout), ("stderr", proc.stderr)):
+                with open(os.path.join(workdir, f"ngspice.{ext}"), "w") as fh:
+                    fh.write(text)
+        bad = re.search(r"(?im)^.*(error|aborted|timestep too small|singular matrix|"
+                        r"could not find|unknown model|no such).*$",
+                        proc.stderr + "\n" + proc.stdout)
+        if proc.returncode != 0 or not os.path.exists(raw) or bad:
+            raise NgspiceError(
+                f"ngspice failed (exit code {proc.returncode}"
+                + (f", matched {bad.group(0).strip()!r}" if bad else "")
+                + (", no raw file" if not os.path.exists(raw) else "")
+                + f")\n--- stderr ---\n{proc.stderr[-4000:]}\n--- stdout (tail) ---\n"
+                + proc.stdout[-2000:])
+        vec = read_raw(raw)
+    finally:
+        if tmp is not None:
+            tmp.cleanup()
+    return {"vectors": vec, "wall_seconds": wall, "ngspice_stats": _parse_rusage(proc.stdout),
+            "stdout": proc.stdout, "stderr": proc.stderr}
+
+
+def clean_vectors(out: dict[str, np.ndarray], initial: dict[str, float],
+                  t_need: float) -> dict[str, np.ndarray]:
+    """Drop repeated time points and rebuild the t = 0 row that ngspice omits with ``uic``.
+
+    ``initial`` gives the t = 0 values of the states (the initial conditions); every other
+    vector is extrapolated linearly from its first two samples (the first step is ~1e-11 s).
+    Raises :class:`NgspiceError` if the run stopped before ``t_need``.
+    """
+    t = out["t"]
+    if len(t) < 3 or t[-1] < t_need * (1 - 1e-9):
+        raise NgspiceError(f"ngspice stopped early at t = {t[-1] if len(t) else 'n/a'} s")
+    keep = np.concatenate(([True], np.diff(t) > 0))
+    out = {k: v[keep] for k, v in out.items()}
+    t = out["t"]
+    if t[0] > 0.0:
+        r = t[0] / (t[1] - t[0])
+        out = {k: np.concatenate(([initial[k] if k in initial else v[0] - r * (v[1] - v[0])], v))
+               for k, v in out.items()}
+        out["t"][0] = 0.0
+    return out
+
+
+# ----------------------------------------------------------------------------- window statistics
+
+def _window(t: np.ndarray, y: np.ndarray, t0: float, t1: float):
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
     if not t[0] <= t0 < t1 <= t[-1] * (1 + 1e-12):
@@ -444,7 +484,31 @@ def window_integral(t: np.ndarray, y: np.ndarray, t0: float, t1: float) -> float
     inner = (t > t0) & (t < t1)
     tt = np.concatenate(([t0], t[inner], [t1]))
     yy = np.concatenate(([np.interp(t0, t, y)], y[inner], [np.interp(t1, t, y)]))
+    return tt, yy
+
+
+def window_integral(t: np.ndarray, y: np.ndarray, t0: float, t1: float) -> float:
+    """Trapezoidal integral of samples ``y(t)`` over ``[t0, t1]`` (endpoints interpolated)."""
+    tt, yy = _window(t, y, t0, t1)
     return _trapz(yy, tt)
+
+
+def window_mean(t: np.ndarray, y: np.ndarray, t0: float, t1: float) -> float:
+    """Time average of ``y`` over ``[t0, t1]`` (trapezoidal, endpoints interpolated)."""
+    return window_integral(t, y, t0, t1) / (t1 - t0)
+
+
+def window_rms(t: np.ndarray, y: np.ndarray, t0: float, t1: float) -> float:
+    """RMS of ``y`` over ``[t0, t1]``: trapezoid of ``y**2`` (endpoint values of ``y**2``
+    interpolated between samples)."""
+    y = np.asarray(y, dtype=float)
+    return math.sqrt(max(window_mean(t, y * y, t0, t1), 0.0))
+
+
+def window_extrema(t: np.ndarray, y: np.ndarray, t0: float, t1: float) -> tuple[float, float]:
+    """(min, max) of the piecewise-linear interpolant of the samples over ``[t0, t1]``."""
+    _, yy = _window(t, y, t0, t1)
+    return float(yy.min()), float(yy.max())
 
 
 def _trapz(y: np.ndarray, x: np.ndarray) -> float:
@@ -452,7 +516,7 @@ def _trapz(y: np.ndarray, x: np.ndarray) -> float:
     return float(f(y, x))
 
 
-def _default_window(f_pwm: float, t_end: float) -> tuple[float, float]:
+def default_window(f_pwm: float, t_end: float) -> tuple[float, float]:
     """Last whole number of PWM periods covering (about) the second half of the run."""
     T = 1.0 / f_pwm
     n = math.floor(0.5 * t_end / T + 1e-9)
@@ -461,47 +525,55 @@ def _default_window(f_pwm: float, t_end: float) -> tuple[float, float]:
     return (t_end - n * T, t_end)
 
 
+def check_window(window: tuple[float, float] | None, f_pwm: float,
+                 t_end: float) -> tuple[float, float]:
+    """Validate ``window`` (``0 <= t0 < t1 <= t_end``); ``None`` gives :func:`default_window`."""
+    if window is None:
+        window = default_window(float(f_pwm), float(t_end))
+    t0, t1 = (float(window[0]), float(window[1]))
+    if not 0.0 <= t0 < t1 <= float(t_end):
+        raise ValueError(f"window must satisfy 0 <= t0 < t1 <= t_end, got {window!r}")
+    return t0, t1
+
+
+# ----------------------------------------------------------------------------- braking runner
+
 def run_braking(
-    *,
-    emf: float,
-    f_pwm: float,
-    duty: float,
-    V_uc0: float,
-    t_end: float,
-    Rm: float = DEFAULTS["Rm"],
-    Lm: float = DEFAULTS["Lm"],
-    R_on: float = DEFAULTS["R_on"],
-    V_f: float = DEFAULTS["V_f"],
-    R_d: float = DEFAULTS["R_d"],
-    C_uc: float = DEFAULTS["C_uc"],
-    R_leak: float | None = None,
-    t_step: float | None = None,
-    max_step: float | None = None,
-    window: tuple[float, float] | None = None,
-    t_edge: float = 1e-9,
-    reltol: float = 1e-5,
-    probes: bool = True,
-    ngspice: str = "ngspice",
-    timeout: float = 600.0,
-    keep_dir: str | None = None,
+    *, emf: float, f_pwm: float, duty: float, V_uc0: float, t_end: float,
+    Rm: float = DEFAULTS["Rm"], Lm: float = DEFAULTS["Lm"], R_on: float = DEFAULTS["R_on"],
+    V_f: float = DEFAULTS["V_f"], R_d: float = DEFAULTS["R_d"], C_uc: float = DEFAULTS["C_uc"],
+    R_leak: float | None = None, t_step: float | None = None, max_step: float | None = None,
+    window: tuple[float, float] | None = None, t_edge: float | None = None,
+    reltol: float = 1e-5, probes: bool = True, ngspice: str = "ngspice",
+    timeout: float = 600.0, keep_dir: str | None = None,
 ) -> dict[str, Any]:
-    """Simulate the braking circuit in ngspice and return waveforms and window means.
+    """Simulate the braking circuit in ngspice and return waveforms and window statistics.
 
-    Parameters are those of :func:`braking_netlist`, plus ``window=(t0, t1)`` for the means
-    (default: the last whole number of PWM periods covering the second half of the run),
-    ``ngspice`` (executable), ``timeout`` (s) and ``keep_dir`` (if given, the netlist, raw file and
-    logs are written there and kept; otherwise a temporary directory is used and removed).
+    Parameters are those of :func:`braking_netlist`, plus ``window=(t0, t1)`` (any
+    ``0 <= t0 < t1 <= t_end``, also inside a PWM interval; default: the last whole number of PWM
+    periods covering the second half of the run), ``ngspice`` (executable), ``timeout`` (s) and
+    ``keep_dir`` (keep netlist, raw file and logs there instead of a temporary directory).
 
-    Returns a dict with
-
-    * ``t``, ``i_motor`` (A, through Lm, positive out of terminal A), ``v_uc``, ``v_a``, ``v_b``
-      (V), and with ``probes`` the element currents ``i_q1, i_q2, i_d1, i_d2, i_d3, i_d4, i_cuc``;
-    * ``window`` (t0, t1) and over it: ``mean_current`` (A), ``mean_power_emf`` = mean of
-      ``emf*i_motor`` (W), ``mean_power_cap`` = ``(E_C(t1)-E_C(t0))/(t1-t0)`` with
-      ``E_C = C_uc v_uc^2/2`` (W), ``energy_emf`` and ``energy_cap`` (J), ``efficiency`` =
-      energy_cap / energy_emf (nan if no energy was delivered);
-    * ``wall_seconds`` (ngspice subprocess wall time), ``ngspice_stats`` (rusage numbers),
-      ``netlist`` (str), ``params`` (dict), ``stdout``/``stderr`` of ngspice.
+    Returns
+    -------
+    dict
+        * ``t``, ``i_motor`` (A), ``v_uc``, ``v_a``, ``v_b`` (V), with ``probes`` also
+          ``i_q1, i_q2, i_d1, i_d2, i_d3, i_d4, i_cuc`` (A); t = 0 included.
+        * over ``window`` (t0, t1): ``mean_current``, ``rms_current``, ``min_current``,
+          ``max_current`` (A, of ``i_motor``), ``mean_v_uc``, ``rms_v_uc`` (V);
+          ``mean_power_emf`` = mean of ``emf*i_motor``, ``mean_power_cap`` =
+          ``(E_C(t1)-E_C(t0))/(t1-t0)`` with ``E_C = C_uc v_uc^2/2``, ``mean_power_rm`` = mean of
+          ``Rm i_motor^2``, ``mean_power_lm`` = ``Lm (i(t1)^2 - i(t0)^2)/(2 (t1-t0))``,
+          ``mean_power_leak`` (both ``R_leak``; 0 without), all W; ``energy_emf``, ``energy_cap``
+          (J); ``efficiency`` = energy_cap / energy_emf (nan if no energy was delivered).
+        * with ``probes``, from ngspice's own element voltages and currents (mean of ``v*i``, W):
+          ``mean_power_q1``, ``mean_power_q2`` (channels), ``mean_power_d1`` .. ``mean_power_d4``
+          (diodes), their sums ``mean_power_switches``, ``mean_power_diodes``,
+          ``mean_power_cap_vi`` = mean of ``v_uc*i_cuc`` (use it for a huge ``C_uc``), and
+          ``power_residual`` = ``mean_power_emf`` minus every element's power (rm, switches,
+          diodes, leak, lm, cap): zero up to the integration error.
+        * ``window``, ``wall_seconds`` (ngspice subprocess), ``ngspice_stats`` (rusage),
+          ``netlist``, ``params``, ``stdout``, ``stderr``.
 
     Raises :class:`NgspiceError` if ngspice is missing, fails, or writes no data.
     """
@@ -510,116 +582,60 @@ def run_braking(
         V_f=V_f, R_d=R_d, C_uc=C_uc, R_leak=R_leak, t_step=t_step, max_step=max_step, t_edge=t_edge,
         reltol=reltol,
     )
-    exe = shutil.which(ngspice)
-    if exe is None:
-        raise NgspiceError(
-            f"ngspice executable {ngspice!r} not found on PATH "
-            "(Debian/Ubuntu: apt-get install ngspice)"
-        )
-    if window is None:
-        window = _default_window(float(f_pwm), float(t_end))
-    t0, t1 = (float(window[0]), float(window[1]))
-    if not 0.0 <= t0 < t1 <= float(t_end):
-        raise ValueError(f"window must satisfy 0 <= t0 < t1 <= t_end, got {window!r}")
-
+    if not ngspice_available(ngspice):
+        raise NgspiceError(f"ngspice executable {ngspice!r} not found on PATH "
+                           "(Debian/Ubuntu: apt-get install ngspice)")
+    t0, t1 = check_window(window, f_pwm, t_end)
     netlist = braking_netlist(probes=probes, raw_path="out.raw", **params)
-
-    tmp = None
-    if keep_dir is None:
-        tmp = tempfile.TemporaryDirectory(prefix="ngspice_braking_")
-        workdir = tmp.name
-    else:
-        workdir = keep_dir
-        os.makedirs(workdir, exist_ok=True)
+    run = run_netlist(netlist, cir_name="braking.cir", ngspice=ngspice, timeout=timeout,
+                      keep_dir=keep_dir)
+    vec = run["vectors"]
+    names = {"t": "time", "i_motor": "i(lm)", "v_uc": "v(rail)", "v_a": "v(a)", "v_b": "v(b)"}
+    if probes:   # ngspice: i(V) flows from the + node through the source to the - node
+        names.update({k: f"i(vp{k[2:]})" for k in _PROBE_NAMES})
     try:
-        cir = os.path.join(workdir, "braking.cir")
-        raw = os.path.join(workdir, "out.raw")
-        if os.path.exists(raw):
-            os.remove(raw)
-        with open(cir, "w") as fh:
-            fh.write(netlist)
-        start = time.perf_counter()
-        try:
-            proc = subprocess.run(
-                [exe, "-b", "braking.cir"], cwd=workdir, capture_output=True, text=True,
-                timeout=timeout, stdin=subprocess.DEVNULL,
-            )
-        except subprocess.TimeoutExpired as exc:
-            raise NgspiceError(f"ngspice timed out after {timeout} s") from exc
-        wall = time.perf_counter() - start
-        if keep_dir is not None:
-            with open(os.path.join(workdir, "ngspice.stdout"), "w") as fh:
-                fh.write(proc.stdout)
-            with open(os.path.join(workdir, "ngspice.stderr"), "w") as fh:
-                fh.write(proc.stderr)
-        bad = re.search(
-            r"(?im)^.*(error|aborted|timestep too small|singular matrix|"
-            r"could not find|unknown model|no such).*$",
-            proc.stderr + "\n" + proc.stdout,
-        )
-        if proc.returncode != 0 or not os.path.exists(raw) or bad:
-            raise NgspiceError(
-                f"ngspice failed (exit code {proc.returncode}"
-                + (f", matched {bad.group(0).strip()!r}" if bad else "")
-                + (", no raw file" if not os.path.exists(raw) else "")
-                + f")\n--- stderr ---\n{proc.stderr[-4000:]}\n--- stdout (tail) ---\n"
-                + proc.stdout[-2000:]
-            )
-        vec = read_raw(raw)
-    finally:
-        if tmp is not None:
-            tmp.cleanup()
-
-    try:
-        t = vec["time"]
-        out: dict[str, Any] = {
-            "t": t,
-            "i_motor": vec["i(lm)"],
-            "v_uc": vec["v(rail)"],
-            "v_a": vec["v(a)"],
-            "v_b": vec["v(b)"],
-        }
-        if probes:
-            for name, key in zip(_PROBE_NAMES, ("i(vpq1)", "i(vpq2)", "i(vpd1)", "i(vpd2)",
-                                                 "i(vpd3)", "i(vpd4)")):
-                # ngspice: i(V) flows from + node through the source to - node
-                out[name] = vec[key]
-            # KCL at RAIL (only D3, D4 and Cuc meet there).  Not a probe in series with Cuc: for
-            # a farad-size capacitor ngspice's branch current is round-off dominated at the
-            # femtosecond steps it takes at switch events (quantum ~ eps*v*2C/h: amperes).
-            out["i_cuc"] = out["i_d3"] + out["i_d4"]
+        out: dict[str, Any] = {k: vec[v] for k, v in names.items()}
     except KeyError as exc:
         raise NgspiceError(f"raw file lacks vector {exc}; has {sorted(vec)}") from exc
-    if len(t) < 2 or t[-1] < t1 * (1 - 1e-9):
-        raise NgspiceError(f"ngspice stopped early at t = {t[-1] if len(t) else 'n/a'} s")
+    out = clean_vectors(out, {"i_motor": 0.0, "v_uc": float(V_uc0)}, t1)
+    if probes:
+        # KCL at RAIL (only D3, D4 and Cuc meet there), not a probe in series with Cuc (see above)
+        out["i_cuc"] = out["i_d3"] + out["i_d4"]
 
-    # sanitize: strictly increasing time (ngspice may repeat a point at a breakpoint)
-    keep = np.concatenate(([True], np.diff(t) > 0))
-    if not keep.all():
-        for k in list(out):
-            out[k] = out[k][keep]
-        t = out["t"]
-
-    i = out["i_motor"]
+    t, i, v_uc = out["t"], out["i_motor"], out["v_uc"]
     dt = t1 - t0
-    q = window_integral(t, i, t0, t1)
-    e_emf = float(emf) * q
-    v0 = float(np.interp(t0, t, out["v_uc"]))
-    v1 = float(np.interp(t1, t, out["v_uc"]))
+
+    def mean(y: np.ndarray) -> float:
+        return window_mean(t, y, t0, t1)
+
+    i0, i1 = np.interp([t0, t1], t, i)
+    v0, v1 = np.interp([t0, t1], t, v_uc)
+    e_emf = float(emf) * window_integral(t, i, t0, t1)
     e_cap = 0.5 * float(C_uc) * (v1 * v1 - v0 * v0)
-    out.update(
-        window=(t0, t1),
-        mean_current=q / dt,
-        mean_power_emf=e_emf / dt,
-        mean_power_cap=e_cap / dt,
-        energy_emf=e_emf,
-        energy_cap=e_cap,
+    lo, hi = window_extrema(t, i, t0, t1)
+    stats: dict[str, Any] = dict(
+        mean_current=mean(i), rms_current=window_rms(t, i, t0, t1), min_current=lo,
+        max_current=hi, mean_v_uc=mean(v_uc), rms_v_uc=window_rms(t, v_uc, t0, t1),
+        mean_power_emf=e_emf / dt, mean_power_cap=e_cap / dt,
+        mean_power_rm=float(Rm) * mean(i * i),
+        mean_power_lm=0.5 * float(Lm) * (i1 * i1 - i0 * i0) / dt,
+        mean_power_leak=(mean(out["v_a"] ** 2 + out["v_b"] ** 2) / float(R_leak)
+                         if R_leak is not None else 0.0),
+        energy_emf=e_emf, energy_cap=e_cap,
         efficiency=(e_cap / e_emf) if e_emf != 0 else float("nan"),
-        wall_seconds=wall,
-        ngspice_stats=_parse_rusage(proc.stdout),
-        netlist=netlist,
-        params=params,
-        stdout=proc.stdout,
-        stderr=proc.stderr,
     )
+    if probes:
+        va, vb = out["v_a"], out["v_b"]
+        volts = {"q1": va, "q2": vb, "d1": -va, "d2": -vb, "d3": va - v_uc, "d4": vb - v_uc}
+        for k, v in volts.items():   # element voltage (conducting direction) * its current
+            stats[f"mean_power_{k}"] = mean(v * out[f"i_{k}"])
+        stats["mean_power_cap_vi"] = mean(v_uc * out["i_cuc"])
+        stats["mean_power_switches"] = stats["mean_power_q1"] + stats["mean_power_q2"]
+        stats["mean_power_diodes"] = sum(stats[f"mean_power_d{n}"] for n in range(1, 5))
+        stats["power_residual"] = stats["mean_power_emf"] - sum(
+            stats[f"mean_power_{k}"] for k in ("rm", "switches", "diodes", "leak", "lm", "cap"))
+    out.update(stats)
+    out.update(window=(t0, t1), wall_seconds=run["wall_seconds"],
+               ngspice_stats=run["ngspice_stats"], netlist=netlist, params=params,
+               stdout=run["stdout"], stderr=run["stderr"])
     return out

@@ -1,0 +1,204 @@
+"""Exact window statistics of signals that are quadratic forms of an affine state (numpy).
+
+In a mode with ``dx/dt = A x + b`` write ``y = [x, 1]``, ``dy/dt = M y``. A signal
+that is an affine or quadratic function of ``x`` is a linear form ``h . w`` over
+the products ``w = vech(y y^T)`` (pairs ``i <= j``, row by row), and its square is a
+linear form over the products of degree 4 of ``y``. Both product vectors evolve
+linearly (``dw/dt = K w``, ``dw4/dt = K4 w4``), so the integrals of ``w`` and ``w4``
+over each interval are exact matrix-exponential integrals; the engine
+accumulates them per mode over the window, and :func:`window_statistics` turns
+them into every signal's integral, integral of the square, min and max.
+
+Examples
+--------
+>>> monomials(2, 2)
+[(0, 0), (0, 1), (1, 1)]
+>>> import numpy as np
+>>> generator(np.array([[0.0, 1.0], [0.0, 0.0]]), 2).tolist()   # y = [t, 1]: w = [t^2, t, 1]
+[[0.0, 2.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]]
+"""
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["monomials", "generator", "balance_scales", "monomial_scales",
+           "square_coefficients", "track_rows", "WindowStats", "window_statistics", "MAX_NW4"]
+
+MAX_NW4 = 126          # degree-4 products kept exactly (n <= 5 states); beyond, no exact RMS
+                       # of quadratic signals (their generator would be 210 x 210 and more)
+
+
+def monomials(n1: int, degree: int) -> list[tuple[int, ...]]:
+    """Sorted index tuples of the monomials of ``degree`` in ``n1`` variables
+    (lexicographic: the engine's loop order)."""
+    return list(itertools.combinations_with_replacement(range(n1), degree))
+
+
+def generator(M, degree: int) -> np.ndarray:
+    """``K`` with ``d/dt w = K w`` for the monomials ``w`` of ``degree`` in ``y``,
+    ``dy/dt = M y`` (product rule)."""
+    M = np.asarray(M, dtype=float)
+    n1 = M.shape[0]
+    basis = monomials(n1, degree)
+    index = {mono: k for k, mono in enumerate(basis)}
+    K = np.zeros((len(basis), len(basis)))
+    for r, mono in enumerate(basis):
+        for pos, i in enumerate(mono):
+            rest = mono[:pos] + mono[pos + 1:]
+            for j in np.flatnonzero(M[i]):
+                K[r, index[tuple(sorted(rest + (int(j),)))]] += M[i, j]
+    return K
+
+
+def balance_scales(M, max_iter: int = 100) -> np.ndarray:
+    """Powers of two ``d`` with ``D^-1 M D`` balanced (``D = diag(d)``; Parlett & Reinsch,
+    Numer. Math. 13 (1969) 293-304; LAPACK's ``gebal`` without permutations).
+
+    The products of a badly scaled state (a coil flux of 1e-4 beside a momentum of 1)
+    span many orders of magnitude; their exponential integrals lost 4e-11 relative
+    unbalanced and keep 3e-15 balanced (the scaling itself is exact).
+
+    Examples
+    --------
+    >>> balance_scales(np.array([[1.0, 1024.0], [1.0, 1.0]])).tolist()
+    [32.0, 1.0]
+    """
+    M = np.array(M, dtype=float)
+    n = M.shape[0]
+    d = np.ones(n)
+    for _ in range(max_iter):
+        done = True
+        for i in range(n):
+            c = np.abs(M[:, i]).sum() - abs(M[i, i])
+            r = np.abs(M[i, :]).sum() - abs(M[i, i])
+            if c == 0.0 or r == 0.0:
+                continue
+            f = 1.0
+            s = c + r
+            while c < r / 2.0:
+                c, r, f = c * 2.0, r / 2.0, f * 2.0
+            while c >= r * 2.0:
+                c, r, f = c / 2.0, r * 2.0, f / 2.0
+            if c + r < 0.95 * s:
+                done = False
+                d[i] *= f
+                M[i, :] /= f
+                M[:, i] *= f
+        if done:
+            break
+    return d
+
+
+def monomial_scales(d, degree: int) -> np.ndarray:
+    """``prod(d[i] for i in mono)`` for each monomial: ``w = diag(.) w~`` when ``y = D y~``."""
+    return np.array([np.prod(d[list(mono)]) for mono in monomials(len(d), degree)])
+
+
+def square_coefficients(H, n1: int) -> np.ndarray:
+    """Rows over the degree-4 products of ``(h . w)^2`` for each row ``h`` of ``H``
+    (over ``vech(y y^T)``)."""
+    H = np.atleast_2d(np.asarray(H, dtype=float))
+    pairs = monomials(n1, 2)
+    index4 = {mono: k for k, mono in enumerate(monomials(n1, 4))}
+    nw = len(pairs)
+    target = np.array([[index4[tuple(sorted(pairs[p] + pairs[q]))] for q in range(nw)]
+                       for p in range(nw)]).ravel()
+    out = np.zeros((H.shape[0], len(index4)))
+    for k, h in enumerate(H):
+        out[k] = np.bincount(target, weights=np.outer(h, h).ravel(), minlength=len(index4))
+    return out
+
+
+def track_rows(H):
+    """Distinct directions of the rows of ``H`` (over ``vech(y y^T)``, constant last).
+
+    Returns ``(R, which, scale, offset)``: ``R`` holds unit directions (max-norm 1, first
+    nonzero entry positive, zero constant); signal ``k`` is
+    ``scale[k] * (R[which[k]] . w) + offset[k]`` (``which[k] = -1``: constant in the mode).
+    Extremes of signals that differ only by a positive factor and an offset are tracked
+    once.
+    """
+    H = np.atleast_2d(np.asarray(H, dtype=float))
+    V, offset = H[:, :-1], H[:, -1].copy()
+    rows, keys = [], {}
+    which = np.full(H.shape[0], -1, dtype=np.int64)
+    scale = np.zeros(H.shape[0])
+    for k, v in enumerate(V):
+        nz = np.flatnonzero(v)
+        if nz.size == 0:
+            continue
+        a = np.max(np.abs(v)) * (1.0 if v[nz[0]] > 0 else -1.0)
+        d = v / a
+        key = tuple(np.round(d, 12))
+        if key not in keys:
+            keys[key] = len(rows)
+            rows.append(np.append(d, 0.0))
+        which[k], scale[k] = keys[key], a
+    R = np.array(rows).reshape(len(rows), H.shape[1])
+    return R, which, scale, offset
+
+
+@dataclass(frozen=True)
+class WindowStats:
+    """Statistics of every tracked signal over ``[t0, t1]``.
+
+    ``integral``, ``integral_sq`` (NaN where not available), ``min``, ``max`` and the times
+    ``t_min``, ``t_max`` of the extremes, one entry per signal; ``error`` bounds the
+    quadrature error of ``integral`` (0 on the exact engine).
+    """
+
+    t0: float
+    t1: float
+    integral: np.ndarray
+    integral_sq: np.ndarray
+    min: np.ndarray
+    max: np.ndarray
+    t_min: np.ndarray
+    t_max: np.ndarray
+    error: np.ndarray
+
+
+def window_statistics(t0, t1, per_mode, k) -> WindowStats:
+    """Combine the engine's per-mode accumulators into per-signal statistics.
+
+    ``per_mode`` holds, for each mode visited in the window, a dict with ``forms`` (k x nw),
+    ``S1`` (integral of ``w``), ``S4`` (of ``w4``, or None), ``n1``, and the tracked
+    extremes ``which, scale, offset, rmin, rmax, tmin, tmax``.
+    """
+    integral = np.zeros(k)
+    integral_sq = np.zeros(k)
+    vmin, vmax = np.full(k, np.inf), np.full(k, -np.inf)
+    tmin, tmax = np.full(k, np.nan), np.full(k, np.nan)
+    for md in per_mode:
+        H = md["forms"]
+        integral += H @ md["S1"]
+        if md["S4"] is None:
+            integral_sq[:] = np.nan
+        else:
+            integral_sq += square_coefficients(H, md["n1"]) @ md["S4"]
+        which, scale, offset = md["which"], md["scale"], md["offset"]
+        seen = md["duration"] > 0.0
+        for j in range(k):
+            r = which[j]
+            if r < 0:
+                if seen:
+                    lo = hi = offset[j]
+                    tlo, thi = md["t_first"], md["t_first"]
+                else:
+                    continue
+            else:
+                if not np.isfinite(md["rmin"][r]):
+                    continue
+                a, b = scale[j] * md["rmin"][r], scale[j] * md["rmax"][r]
+                ta, tb = md["tmin"][r], md["tmax"][r]
+                lo, hi, tlo, thi = (a, b, ta, tb) if scale[j] > 0 else (b, a, tb, ta)
+                lo, hi = lo + offset[j], hi + offset[j]
+            if lo < vmin[j]:
+                vmin[j], tmin[j] = lo, tlo
+            if hi > vmax[j]:
+                vmax[j], tmax[j] = hi, thi
+    return WindowStats(float(t0), float(t1), integral, integral_sq, vmin, vmax, tmin, tmax,
+                       np.zeros(k))
