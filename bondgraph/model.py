@@ -25,7 +25,7 @@ from __future__ import annotations
 import hashlib
 import json
 import numbers
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 
 from .errors import ModelError, Source
 
@@ -276,20 +276,28 @@ def _number_or_text(v):
     return str(v)
 
 
+def _structure(item) -> list:
+    """The fields of a spec item that shape the equations (never its source)."""
+    return [v for f, v in vars(item).items() if f != "source"]
+
+
 def structure_key(spec: ModelSpec) -> str:
-    """Hash of everything that shapes the equations; numeric parameter values excluded."""
-    d = asdict(spec)
-    for p in d["parameters"]:
-        p["value"] = "<number>" if isinstance(p["value"], float) else p["value"]
-        p.pop("source", None)
-    for section in ("elements", "bonds", "signals", "switches"):
-        for item in d[section]:
-            item.pop("source", None)
-    d.pop("file", None)
-    d.pop("description", None)
-    if d.get("efficiency"):
-        d["efficiency"].pop("source", None)
-    return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()
+    """Hash of everything that shapes the equations; numeric parameter values excluded.
+
+    Examples
+    --------
+    >>> m = Model("r"); m.parameters(R=1.0)
+    >>> a = structure_key(m.spec()); m.parameters(R=2.0)
+    >>> a == structure_key(m.spec())
+    True
+    """
+    doc = [spec.name,
+           [[p.name, "<number>" if isinstance(p.value, float) else p.value, p.unit]
+            for p in spec.parameters],
+           [_structure(e) for e in spec.elements], [_structure(b) for b in spec.bonds],
+           [_structure(s) for s in spec.signals], [_structure(w) for w in spec.switches],
+           None if spec.efficiency is None else _structure(spec.efficiency)]
+    return hashlib.sha256(json.dumps(doc, default=str).encode()).hexdigest()
 
 
 def numeric_values(spec: ModelSpec) -> dict[str, float]:

@@ -20,7 +20,8 @@ Sections (dimensions: ``n`` states, ``m`` energy integrals, ``N = n + m``,
 ``g`` guards per mode):
 
 * mode ``mi``: floats at ``I[I_FMF] + mi * I[I_LF]`` (fields ``MODE_ROW``), ints at
-  ``I[I_IMI] + mi * I[I_LI]``: ``[key, n_guards, dir_0, switch_0, ..., n_tracked]``;
+  ``I[I_IMI] + mi * I[I_LI]``: ``[key, n_guards, dir_0, switch_0, ..., n_affine, n_quad]``
+  (tracked signals: ``n_affine`` rows over ``y``, then ``n_quad`` over ``vech(y y^T)``);
 * cache slot ``(mi, s)``: floats at ``I[I_FCF] + (mi*S + s) * I[I_LC]`` (``CACHE_ROW``),
   ints at ``I[I_ICI] + mi * (2 + S)``: ``[count, next, nsub_0, ...]``;
 * statistics of mode ``mi`` over the window: floats at ``I[I_FST] + mi * I[I_LST]``
@@ -104,9 +105,10 @@ MODE_ROW = (
     ("OK4", "generator of the degree-4 products, balanced", lambda d: d.nw4 * d.nw4),
     ("ONK4", "its 1-norm", lambda d: 1),
     ("OD4", "their balancing scales", lambda d: d.nw4),
-    ("OTR", "tracked signals: rows over vech(y y^T)", lambda d: d.kt * d.nw),
-    ("OTD", "their time derivatives in the mode, rows over vech(y y^T)",
-     lambda d: d.kt * d.nw),
+    ("OTA", "tracked signals affine in the state: rows over y", lambda d: d.kt * d.n1),
+    ("OTAD", "their rates in the mode: rows over y", lambda d: d.kt * d.n1),
+    ("OTR", "tracked quadratic signals: rows over vech(y y^T)", lambda d: d.kt * d.nw),
+    ("OTD", "their rates in the mode, rows over vech(y y^T)", lambda d: d.kt * d.nw),
     ("OGD", "guards: [G0, G1, G2, |G0|, |G0||M|, moves, sum |c_i|] each",
      lambda d: d.g * d.gs),
 )
@@ -119,10 +121,15 @@ CACHE_ROW = (
     ("CPG", "expm(G h/nsub)", lambda d: d.nb * d.nb),
     ("CPE", "energy rows of expm(G h), unscaled, by column ([p * m + r])",
      lambda d: d.m * d.nw),
-    ("CA1", "window: sum of vech(y0 y0^T) over the intervals of the slot, then its "
-            "compensation", lambda d: 2 * d.nw),
-    ("CA4", "window: sum of the degree-4 products of y0, then its compensation",
-     lambda d: 2 * d.nw4),
+    ("CAE", "energies: sum of vech(y0 y0^T) over the slot's intervals since the energies "
+            "were last brought up to date (its last entry counts them)", lambda d: d.nw),
+    ("CA1", "window: sum of vech(y0 y0^T) over the slot's intervals", lambda d: d.nw),
+    ("CA4", "window: sum of the degree-4 products of y0", lambda d: d.nw4),
+    ("CBULK", "1: one sub-step resolves the slot's stretch (statistics in bulk)",
+     lambda d: 1),
+    ("CBN", "window intervals buffered", lambda d: 1),
+    ("CBY", "buffer: their start times, then each component of y0 (BCAP each)",
+     lambda d: (d.n1 + 1) * BCAP),
 )
 # ---- fields of a statistics row (floats, one per mode) ----
 STATS_ROW = (
@@ -158,7 +165,12 @@ F_SECTIONS = (
     ("FPC", "a guard's Taylor coefficients", lambda d: N_POLY),
     ("FPV", "Taylor vectors of y on a crossing's sub-step", lambda d: N_PVEC * d.n1),
     ("FW4", "degree-4 products of y", lambda d: max(d.nw4, 1)),
-    ("FTDR", "tracked signals' rates at the last sub-step point", lambda d: max(d.kt, 1)),
+    ("FTDR", "tracked signals' rates at two sub-step points", lambda d: 2 * max(d.kt, 1)),
+    ("FBC", "bulk statistics: a row's four coefficient vectors", lambda d: 4 * d.nw),
+    ("FBV", "bulk statistics: a row's values and rates at the buffered starts and ends",
+     lambda d: 4 * BCAP),
+    ("FBT", "bulk statistics: the quadratic forms' map through expm(M h)",
+     lambda d: d.nw * d.nw),
     ("FSNAP0", "state at the window start (left limit)", lambda d: d.N),
     ("FSNAP1", "state at the window end (left limit)", lambda d: d.N),
     ("FMF", "mode rows", lambda d: d.cap * d.LF),
@@ -177,6 +189,7 @@ I_SECTIONS = (
 )
 
 N_POLY = 3 * 33         # 3 derivative orders x (KP + 1) terms, see solvers._kern_roots
+BCAP = 128              # window intervals buffered per cache slot (statistics in bulk)
 N_PVEC = 35             # Taylor vectors kept (KP + 3)
 CACHE_SLOTS = 4
 
@@ -224,7 +237,7 @@ class Layout:
                 off += _size(size, dims)
             setattr(self, length, off)
             setattr(dims, length.upper(), off)
-        self.li = 3 + 2 * g
+        self.li = 4 + 2 * g
         self.lci = 2 + CACHE_SLOTS
         self.lri = 4 + N
         dims.LI, dims.LCI, dims.LRI = self.li, self.lci, self.lri

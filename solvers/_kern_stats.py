@@ -5,10 +5,13 @@ products ``w = vech(y y^T)`` and of the degree-4 products ``w4`` of
 ``y = [x, 1]`` (see :mod:`solvers.statistics`), and the extremes of the
 mode's tracked signals (rows ``r`` over ``w``).
 
-* An interval that uses a cached propagator ``(mode, h)`` only adds its
-  start products to the cache slot's sums (``nw + nw4`` compensated adds);
-  the slot is *flushed* (its sums times ``int_0^h exp(K s) ds``) when the slot
-  is reused and at the end of the run.
+* An interval that uses a cached propagator ``(mode, h)`` short enough to be one
+  sub-step (the slot's ``CBULK``) only buffers its start time and state. A full
+  buffer is processed in bulk, with the loop over the intervals innermost
+  (vectorized): the sums of their products, and every tracked signal's value and
+  rate at their starts and ends (the ends through ``expm(M h)``). The slot's sums
+  are *flushed* (times ``int_0^h exp(K s) ds``) when the slot is reused and at
+  the end of the run.
 * Any other stretch (an event inside the interval, a window end) adds
   ``int_0^tau exp(K s) w0 ds`` directly: a Taylor series of ``K`` when
   ``||K|| tau`` is small, else the exponential of ``[[K, I], [0, 0]]``
@@ -26,10 +29,12 @@ import math
 import numpy as np
 from numba import njit
 
-from ._kern_layout import (I_CA1, I_CA4, I_FMF, I_FS0, I_FS1, I_FS2, I_FS3, I_FST, I_FTDR,
+from ._kern_layout import (BCAP, I_CA1, I_CA4, I_CBN, I_CBULK, I_CBY, I_FBC, I_FBT, I_FBV, I_FMF,
+                           I_FYS, I_CPH, I_FS0, I_FS1, I_FS2, I_FS3, I_FST, I_FTDR,
                            I_FW1, I_FW2, I_FW4, I_FWV, I_FWV2, I_FYBUF, I_GMAX, I_IMI,
                            I_LF, I_LI, I_LST, I_N1, I_NEXPM, I_NW, I_NW4, I_OD2, I_OD4, I_OK2,
-                           I_OK4, I_OLAM, I_OM, I_ONK2, I_ONK4, I_ONM, I_OOM, I_OTD, I_OTR, I_SM1,
+                           I_OK4, I_OLAM, I_OM, I_ONK2, I_ONK4, I_ONM, I_OOM, I_OTA, I_OTAD,
+                           I_OTD, I_OTR, I_SM1,
                            I_SM4, I_SMAX, I_SMIN, I_STF, I_STMAX, I_STMIN)
 from ._kern_math import EXPMV_FALLBACK, expmv, expmv_int
 from ._linalg import expm_nb
@@ -100,22 +105,194 @@ def integral_apply(F, I, a, ld, d, nrm, tau, v, out):
 
 
 @njit(cache=True, inline="always")
-def slot_add(F, I, crow, y0):
-    """A cached interval inside the window: add its start products to the slot's sums."""
-    n1, nw, nw4 = I[I_N1], I[I_NW], I[I_NW4]
+def buffer_add(F, I, mi, crow, t, y0):
+    """A cached interval inside the window (one sub-step resolves it): buffer its start
+    time and state; a full buffer is processed in bulk."""
+    n1 = I[I_N1]
+    k = int(F[crow + I[I_CBN]])
+    b = crow + I[I_CBY]
+    F[b + k] = t
+    for i in range(n1):
+        F[b + (1 + i) * BCAP + k] = F[y0 + i]
+    F[crow + I[I_CBN]] = k + 1.0
+    if k + 1 == BCAP:
+        process_buffer(F, I, mi, crow)
+
+
+@njit(cache=True, fastmath=True)
+def _bulk_moments(F, I, crow, cnt):
+    """Sums over the buffered states of their products (and degree-4 products)."""
+    n1, nw4 = I[I_N1], I[I_NW4]
+    Y = crow + I[I_CBY] + BCAP
     a = crow + I[I_CA1]
     p = 0
     for i in range(n1):
-        yi = F[y0 + i]
         for j in range(i, n1):
-            kahan(F, a + p, a + nw + p, yi * F[y0 + j])
+            s = 0.0
+            for b in range(cnt):
+                s += F[Y + i * BCAP + b] * F[Y + j * BCAP + b]
+            F[a + p] += s
             p += 1
-    if nw4 > 0:
-        w4 = I[I_FW4]
-        products4(F, y0, n1, w4)
-        a4 = crow + I[I_CA4]
-        for q in range(nw4):
-            kahan(F, a4 + q, a4 + nw4 + q, F[w4 + q])
+    if nw4 == 0:
+        return
+    a4 = crow + I[I_CA4]
+    q = 0
+    for i in range(n1):
+        for j in range(i, n1):
+            for k in range(j, n1):
+                for l4 in range(k, n1):
+                    s = 0.0
+                    for b in range(cnt):
+                        s += (F[Y + i * BCAP + b] * F[Y + j * BCAP + b] *
+                              F[Y + k * BCAP + b] * F[Y + l4 * BCAP + b])
+                    F[a4 + q] += s
+                    q += 1
+
+
+@njit(cache=True, fastmath=True)
+def _bulk_values(F, I, crow, cnt, coef, d, quad, out):
+    """``F[out:out+cnt]`` = the form ``F[coef:]`` (over y, or over vech(y y^T) when
+    ``quad``) at each buffered state (the loop over the states is innermost)."""
+    n1 = I[I_N1]
+    Y = crow + I[I_CBY] + BCAP
+    for b in range(cnt):
+        F[out + b] = 0.0
+    if not quad:
+        for k in range(d):
+            c = F[coef + k]
+            for b in range(cnt):
+                F[out + b] += c * F[Y + k * BCAP + b]
+        return
+    p = 0
+    for i in range(n1):
+        for j in range(i, n1):
+            c = F[coef + p]
+            p += 1
+            if c == 0.0:
+                continue
+            for b in range(cnt):
+                F[out + b] += c * F[Y + i * BCAP + b] * F[Y + j * BCAP + b]
+
+
+@njit(cache=True, fastmath=True)
+def _bulk_extremes(F, v, cnt):
+    """Min and max of ``F[v:v+cnt]`` (vectorized reductions)."""
+    mn, mx = F[v], F[v]
+    for b in range(cnt):
+        x = F[v + b]
+        mn = min(mn, x)
+        mx = max(mx, x)
+    return mn, mx
+
+
+@njit(cache=True, fastmath=True)
+def _bulk_flips(F, d0, d1, cnt):
+    """How many buffered stretches have rates of opposite signs at their ends."""
+    k = 0
+    for b in range(cnt):
+        k += F[d0 + b] * F[d1 + b] < 0.0
+    return k
+
+
+@njit(cache=True)
+def _propagator(F, I, crow, P):
+    """``F[P:]`` = expm(M h) of the slot (n1 x n1), from its increment form."""
+    n1 = I[I_N1]
+    a = crow + I[I_CPH]
+    fl = a + n1 * n1
+    for i in range(n1):
+        for k in range(n1):
+            F[P + i * n1 + k] = F[a + i * n1 + k] + (F[fl + i] if i == k else 0.0)
+
+
+@njit(cache=True)
+def _vech_map(F, I, P, T):
+    """``F[T:]`` (nw x nw): ``vech(Py Py^T) = T vech(y y^T)`` for the n1 x n1 ``F[P:]``."""
+    n1, nw = I[I_N1], I[I_NW]
+    for q in range(nw * nw):
+        F[T + q] = 0.0
+    r = 0
+    for i in range(n1):
+        for j in range(i, n1):
+            for k in range(n1):
+                for m in range(n1):
+                    c = F[P + i * n1 + k] * F[P + j * n1 + m]
+                    if c == 0.0:
+                        continue
+                    a, b = (k, m) if k <= m else (m, k)
+                    col = a * n1 - a * (a - 1) // 2 + (b - a)
+                    F[T + r * nw + col] += c
+            r += 1
+
+
+@njit(cache=True)
+def process_buffer(F, I, mi, crow):
+    """Statistics of the buffered intervals of a cache slot: their products' sums and,
+    when one sub-step resolves the slot (``CBULK``), the extremes of every tracked signal
+    at their starts, their ends and inside (where the rate changes sign between the
+    ends); other slots track their extremes interval by interval."""
+    cnt = int(F[crow + I[I_CBN]])
+    if cnt == 0:
+        return
+    _bulk_moments(F, I, crow, cnt)
+    n1, nw = I[I_N1], I[I_NW]
+    irow = I[I_IMI] + mi * I[I_LI]
+    ka = I[irow + 2 + 2 * I[I_GMAX]]
+    kq = I[irow + 3 + 2 * I[I_GMAX]]
+    if ka + kq > 0 and F[crow + I[I_CBULK]] == 1.0:   # else tracked per interval
+        mb = I[I_FMF] + mi * I[I_LF]
+        st = I[I_FST] + mi * I[I_LST]
+        smin, smax = st + I[I_SMIN], st + I[I_SMAX]
+        tmin, tmax = st + I[I_STMIN], st + I[I_STMAX]
+        h = F[crow]
+        P, Tm, C = I[I_FW1], I[I_FBT], I[I_FBC]
+        _propagator(F, I, crow, P)
+        if kq:
+            _vech_map(F, I, P, Tm)
+        V = I[I_FBV]
+        Tb = crow + I[I_CBY]
+        Y = Tb + BCAP
+        ys = I[I_FYS]
+        for r in range(ka + kq):
+            quad = r >= ka
+            d = nw if quad else n1
+            rows = mb + (I[I_OTR] + (r - ka) * nw if quad else I[I_OTA] + r * n1)
+            drows = mb + (I[I_OTD] + (r - ka) * nw if quad else I[I_OTAD] + r * n1)
+            # coefficients of: value and rate at the start, value and rate at the end
+            for k in range(d):
+                F[C + k] = F[rows + k]
+                F[C + d + k] = F[drows + k]
+            for k in range(d):
+                e, de = 0.0, 0.0
+                for q in range(d):
+                    m = F[Tm + q * nw + k] if quad else F[P + q * n1 + k]
+                    e += F[rows + q] * m
+                    de += F[drows + q] * m
+                F[C + 2 * d + k] = e
+                F[C + 3 * d + k] = de
+            for part in range(4):
+                _bulk_values(F, I, crow, cnt, C + part * d, d, quad, V + part * BCAP)
+            for part in (0, 2):
+                mn, mx = _bulk_extremes(F, V + part * BCAP, cnt)
+                if mn < F[smin + r] or mx > F[smax + r]:
+                    dt = h if part == 2 else 0.0
+                    for b in range(cnt):
+                        _extreme(F, smin, smax, tmin, tmax, r, F[V + part * BCAP + b],
+                                 F[Tb + b] + dt)
+            if _bulk_flips(F, V + BCAP, V + 3 * BCAP, cnt):
+                for b in range(cnt):
+                    da, db = F[V + BCAP + b], F[V + 3 * BCAP + b]
+                    if da * db < 0.0:
+                        for i in range(n1):
+                            F[ys + i] = F[Y + i * BCAP + b]
+                        tm = _interior(F, I, mi, ys, 0.0, h, da, db, r, ka)
+                        _point(F, I, mi, ys, tm, I[I_FYBUF])
+                        _extreme(F, smin, smax, tmin, tmax, r,
+                                 _row_at(F, I, mi, r, ka, False), F[Tb + b] + tm)
+        st = I[I_FST] + mi * I[I_LST]
+        if F[st + I[I_STF]] != F[st + I[I_STF]] or F[Tb] < F[st + I[I_STF]]:
+            F[st + I[I_STF]] = F[Tb]
+    F[crow + I[I_CBN]] = 0.0
 
 
 @njit(cache=True)
@@ -132,27 +309,26 @@ def _integrate_into(F, I, mi, k2, ld, d, nrm, sc, tau, v, out, sm):
 
 @njit(cache=True)
 def flush_slot(F, I, mi, crow):
-    """Move a cache slot's sums into its mode's window integrals (and clear them)."""
+    """Move a cache slot's window sums into its mode's window integrals (and clear them)."""
     nw, nw4 = I[I_NW], I[I_NW4]
     mb = I[I_FMF] + mi * I[I_LF]
     st = I[I_FST] + mi * I[I_LST]
     h = F[crow]
     wv, wv2 = I[I_FWV], I[I_FWV2]
+    process_buffer(F, I, mi, crow)
     a = crow + I[I_CA1]
     if F[a + nw - 1] != 0.0:            # the products' constant: a count of intervals
         for p in range(nw):
-            F[wv + p] = F[a + p] - F[a + nw + p]
+            F[wv + p] = F[a + p]
             F[a + p] = 0.0
-            F[a + nw + p] = 0.0
         _integrate_into(F, I, mi, mb + I[I_OK2], nw, nw, F[mb + I[I_ONK2]], mb + I[I_OD2], h,
                         wv, wv2, st + I[I_SM1])
     if nw4 > 0:
         a4 = crow + I[I_CA4]
         if F[a4 + nw4 - 1] != 0.0:
             for q in range(nw4):
-                F[wv + q] = F[a4 + q] - F[a4 + nw4 + q]
+                F[wv + q] = F[a4 + q]
                 F[a4 + q] = 0.0
-                F[a4 + nw4 + q] = 0.0
             _integrate_into(F, I, mi, mb + I[I_OK4], nw4, nw4, F[mb + I[I_ONK4]],
                             mb + I[I_OD4], h, wv, wv2, st + I[I_SM4])
 
@@ -182,47 +358,67 @@ def _form(F, r, w, nw):
     return s
 
 
+@njit(cache=True, inline="always")
+def _extreme(F, smin, smax, tmin, tmax, r, v, t):
+    if v < F[smin + r]:
+        F[smin + r] = v
+        F[tmin + r] = t
+    if v > F[smax + r]:
+        F[smax + r] = v
+        F[tmax + r] = t
+
+
 @njit(cache=True)
 def track_at(F, I, mi, y, t):
     """Update the extremes of mode ``mi``'s tracked signals with their values at ``y``."""
     n1, nw = I[I_N1], I[I_NW]
     irow = I[I_IMI] + mi * I[I_LI]
-    kt = I[irow + 2 + 2 * I[I_GMAX]]
-    if kt == 0:
-        return
+    ka = I[irow + 2 + 2 * I[I_GMAX]]
+    kq = I[irow + 3 + 2 * I[I_GMAX]]
     mb = I[I_FMF] + mi * I[I_LF]
     st = I[I_FST] + mi * I[I_LST]
-    w = I[I_FS2]
-    products2(F, y, n1, w)
-    rows = mb + I[I_OTR]
     smin, smax = st + I[I_SMIN], st + I[I_SMAX]
     tmin, tmax = st + I[I_STMIN], st + I[I_STMAX]
-    for r in range(kt):
-        v = _form(F, rows + r * nw, w, nw)
-        if v < F[smin + r]:
-            F[smin + r] = v
-            F[tmin + r] = t
-        if v > F[smax + r]:
-            F[smax + r] = v
-            F[tmax + r] = t
+    rows = mb + I[I_OTA]
+    for r in range(ka):
+        v = 0.0
+        for k in range(n1):
+            v += F[rows + r * n1 + k] * F[y + k]
+        _extreme(F, smin, smax, tmin, tmax, r, v, t)
+    if kq:
+        w = I[I_FS2]
+        products2(F, y, n1, w)
+        rows = mb + I[I_OTR]
+        for r in range(kq):
+            _extreme(F, smin, smax, tmin, tmax, ka + r, _form(F, rows + r * nw, w, nw), t)
 
 
 @njit(cache=True)
 def _point(F, I, mi, y0, tau, yb):
-    """``F[yb:] = y(tau)`` in mode ``mi`` from ``y0``; returns the products' offset (FS3)."""
+    """``F[yb:] = y(tau)`` in mode ``mi`` from ``y0`` and its products at ``FS3``."""
     n1 = I[I_N1]
     mb = I[I_FMF] + mi * I[I_LF]
     expmv(F, mb + I[I_OM], n1, F[mb + I[I_ONM]], tau, y0, yb, I[I_FS0], I[I_FS1])
-    w = I[I_FS3]
-    products2(F, yb, n1, w)
-    return w
+    products2(F, yb, n1, I[I_FS3])
 
 
 @njit(cache=True)
-def _interior(F, I, mi, y0, a, b, da, db, drow):
-    """Root in ``(a, b)`` of the rate with row ``F[drow:]`` (``da``, ``db`` of opposite
+def _row_at(F, I, mi, r, ka, rate):
+    """Tracked row ``r`` (its rate if ``rate``) at the point of the last :func:`_point`."""
+    n1, nw = I[I_N1], I[I_NW]
+    mb = I[I_FMF] + mi * I[I_LF]
+    if r < ka:
+        base = mb + (I[I_OTAD] if rate else I[I_OTA]) + r * n1
+        return _form(F, base, I[I_FYBUF], n1)
+    base = mb + (I[I_OTD] if rate else I[I_OTR]) + (r - ka) * nw
+    return _form(F, base, I[I_FS3], nw)
+
+
+@njit(cache=True)
+def _interior(F, I, mi, y0, a, b, da, db, r, ka):
+    """Root in ``(a, b)`` of the rate of tracked row ``r`` (``da``, ``db`` of opposite
     signs): Illinois secant with bisection; returns ``tau``."""
-    nw, yb = I[I_NW], I[I_FYBUF]
+    yb = I[I_FYBUF]
     lo, hi, flo, fhi = a, b, da, db
     tol = 4.0 * EPS * b
     side = 0
@@ -231,7 +427,8 @@ def _interior(F, I, mi, y0, a, b, da, db, drow):
         tau = (lo * fhi - hi * flo) / (fhi - flo)
         if not (lo < tau < hi):
             tau = 0.5 * (lo + hi)
-        f = _form(F, drow, _point(F, I, mi, y0, tau, yb), nw)
+        _point(F, I, mi, y0, tau, yb)
+        f = _row_at(F, I, mi, r, ka, True)
         if f == 0.0 or hi - lo <= tol:
             break
         if (f > 0.0) == (flo > 0.0):
@@ -258,6 +455,19 @@ def _pieces(a, b, om):
 
 
 @njit(cache=True)
+def _rates(F, I, mi, y, w, ka, kq, out):
+    """``F[out:]`` = the rates of the tracked rows at ``y`` (products of ``y`` at ``w``)."""
+    n1, nw = I[I_N1], I[I_NW]
+    mb = I[I_FMF] + mi * I[I_LF]
+    rows = mb + I[I_OTAD]
+    for r in range(ka):
+        F[out + r] = _form(F, rows + r * n1, y, n1)
+    rows = mb + I[I_OTD]
+    for r in range(kq):
+        F[out + ka + r] = _form(F, rows + r * nw, w, nw)
+
+
+@njit(cache=True)
 def track_stretch(F, I, mi, y0, y1, t, tau):
     """Extremes over a stretch ``[t, t + tau]`` of mode ``mi`` from ``y0`` to ``y1``: the
     end values (the left limit) and the interior extrema, located where a signal's rate
@@ -265,9 +475,11 @@ def track_stretch(F, I, mi, y0, y1, t, tau):
     from the fastest time constant (``h 2^-K``, ..., ``h/2``, ``h``: a fast transient is
     resolved at its own scale) and at most a quarter period of the fastest oscillation
     per sub-step; a stretch short against both is one sub-step."""
-    n1, nw = I[I_N1], I[I_NW]
+    n1 = I[I_N1]
     irow = I[I_IMI] + mi * I[I_LI]
-    kt = I[irow + 2 + 2 * I[I_GMAX]]
+    ka = I[irow + 2 + 2 * I[I_GMAX]]
+    kq = I[irow + 3 + 2 * I[I_GMAX]]
+    kt = ka + kq
     if kt == 0:
         return
     mb = I[I_FMF] + mi * I[I_LF]
@@ -275,44 +487,37 @@ def track_stretch(F, I, mi, y0, y1, t, tau):
     if F[st + I[I_STF]] != F[st + I[I_STF]]:
         F[st + I[I_STF]] = t
     track_at(F, I, mi, y1, t + tau)
-    drow = mb + I[I_OTD]
-    rate = I[I_FTDR]
     smin, smax = st + I[I_SMIN], st + I[I_SMAX]
     tmin, tmax = st + I[I_STMIN], st + I[I_STMAX]
+    prev_r, cur_r = I[I_FTDR], I[I_FTDR] + kt
     w = I[I_FWV]
-    products2(F, y0, n1, w)
-    for r in range(kt):
-        F[rate + r] = _form(F, drow + r * nw, w, nw)
+    if kq:
+        products2(F, y0, n1, w)
+    _rates(F, I, mi, y0, w, ka, kq, prev_r)
     x = F[mb + I[I_OLAM]] * tau
-    K = 0 if x <= 2.0 else int(math.ceil(math.log2(x / 2.0)))
-    K = min(K, 60)
+    K = 0 if x <= 2.0 else min(int(math.ceil(math.log2(x / 2.0))), 60)
     om = F[mb + I[I_OOM]]
-    prev = 0.0
     yb = I[I_FYBUF]
+    prev = 0.0
     for k in range(K + 1):
         b_seg = tau * 2.0 ** (k - K)
         q = _pieces(prev, b_seg, om)
         for j in range(q):
-            b = b_seg if j == q - 1 else prev + (j + 1) * (b_seg - prev) / q
             a = prev + j * (b_seg - prev) / q
+            b = b_seg if j == q - 1 else prev + (j + 1) * (b_seg - prev) / q
             if b == tau:
-                products2(F, y1, n1, w)
-                wb = w
+                if kq:
+                    products2(F, y1, n1, w)
+                _rates(F, I, mi, y1, w, ka, kq, cur_r)
             else:
-                wb = _point(F, I, mi, y0, b, yb)
+                _point(F, I, mi, y0, b, yb)
+                _rates(F, I, mi, yb, I[I_FS3], ka, kq, cur_r)
             for r in range(kt):
-                da = F[rate + r]
-                db = _form(F, drow + r * nw, wb, nw)
+                da, db = F[prev_r + r], F[cur_r + r]
                 if da * db < 0.0:
-                    tm = _interior(F, I, mi, y0, a, b, da, db, drow + r * nw)
-                    v = _form(F, mb + I[I_OTR] + r * nw, _point(F, I, mi, y0, tm, yb), nw)
-                    if v < F[smin + r]:
-                        F[smin + r] = v
-                        F[tmin + r] = t + tm
-                    if v > F[smax + r]:
-                        F[smax + r] = v
-                        F[tmax + r] = t + tm
-                    if b != tau:                      # the scratch products were reused
-                        wb = _point(F, I, mi, y0, b, yb)
-                F[rate + r] = db
+                    tm = _interior(F, I, mi, y0, a, b, da, db, r, ka)
+                    _point(F, I, mi, y0, tm, yb)
+                    _extreme(F, smin, smax, tmin, tmax, r, _row_at(F, I, mi, r, ka, False),
+                             t + tm)
+                F[prev_r + r] = db
         prev = b_seg

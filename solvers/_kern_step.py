@@ -13,10 +13,14 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._kern_layout import (F_DT, F_RELX, I_CPE, I_CPH, I_FCMP, I_FMF, I_FPV, I_FS0, I_FS1, I_FS2,
-                           I_FS3, I_FSG, I_FW1, I_FW2, I_FWV, I_FWV2, I_FXS, I_FY0, I_LF, I_M,
-                           I_N, I_N1, I_NB, I_NS, I_NW, I_OAL, I_OG, I_OM, I_ONG, I_ONK, I_ONM)
+from ._kern_layout import (F_DT, F_RELX, I_CAE, I_CPE, I_CPH, I_FCF, I_FCMP, I_FMF, I_FPV,
+                           I_FS0, I_FS1, I_FS2, I_FS3, I_FSG, I_FW1, I_FW2, I_FWV, I_FWV2,
+                           I_FXS, I_FY0, I_ICI, I_LC, I_LCI, I_LF, I_M, I_N, I_N1, I_NB,
+                           I_NMODES, I_NS, I_NW, I_OAL, I_OG, I_OM, I_ONG, I_ONK, I_ONM, I_S)
 from ._kern_math import EXPMV_FALLBACK, copyv, expmv, expmv_int, expmv_mixed
+
+
+FLUSH_EVERY = 1024.0      # intervals summed per slot before their energies are applied
 
 
 @njit(cache=True, inline="always")
@@ -116,16 +120,14 @@ def advance_poly(F, I, K, tau, x, z):
 
 
 @njit(cache=True, inline="always")
-def step_cached(F, I, crow, x, z):
-    """``F[z:]`` = ``[x, E]`` after the cached interval ``crow`` from ``F[x:]``
-    (``y0`` holds ``[x, 1]``): slow rows and energies as compensated increments.
-    ``z == x`` is allowed (each entry is read before it is written).
-
-    The energy rows are stored by product (``F[CPE + p m + r]``): the ``m``
-    sums advance together, each in the order of ``p`` (as a row-by-row dot).
+def step_cached(F, I, crow, x):
+    """``F[x:x+n]`` after the cached interval ``crow`` (``y0`` holds ``[x, 1]``): slow rows
+    as compensated increments. The energies are not advanced here: the interval's start
+    products are added to the slot's sums (``CAE``), and :func:`flush_energies` applies
+    the slot's energy rows to them whenever the energies are read.
     """
     n, m, n1 = I[I_N], I[I_M], I[I_N1]
-    y0, w1, cm = I[I_FY0], I[I_FW1], I[I_FCMP]
+    y0, cm = I[I_FY0], I[I_FCMP]
     a = crow + I[I_CPH]
     fl = a + n1 * n1
     for i in range(n):
@@ -133,24 +135,57 @@ def step_cached(F, I, crow, x, z):
         for k in range(n1):
             s += F[a + i * n1 + k] * F[y0 + k]
         if F[fl + i] != 0.0:
-            acc(F, cm, i, F[x + i], s, z + i)
+            acc(F, cm, i, F[x + i], s, x + i)
         else:
-            F[z + i] = s
+            F[x + i] = s
             F[cm + i] = 0.0
     if m == 0:
         return
-    for r in range(m):
-        F[w1 + r] = 0.0
-    e = crow + I[I_CPE]
+    e = crow + I[I_CAE]
+    p = 0
     for i in range(n1):
         yi = F[y0 + i]
         for j in range(i, n1):
-            wp = yi * F[y0 + j]             # the product p = (i, j) of vech(y y^T)
-            for r in range(m):
-                F[w1 + r] += F[e + r] * wp
-            e += m
+            F[e + p] += yi * F[y0 + j]      # the product p = (i, j) of vech(y y^T)
+            p += 1
+    if F[e + p - 1] >= FLUSH_EVERY:          # keep the plain sums short (rounding ~ k eps)
+        flush_energy_slot(F, I, crow, x)
+
+
+@njit(cache=True)
+def flush_energy_slot(F, I, crow, x):
+    """``E += (energy rows of expm(G h)) @ (the slot's sum of start products)`` into
+    ``F[x+n:]`` (compensated), and clear the sum."""
+    n, m, nw = I[I_N], I[I_M], I[I_NW]
+    a = crow + I[I_CAE]
+    if F[a + nw - 1] == 0.0:
+        return
+    w1, cm = I[I_FW1], I[I_FCMP]
     for r in range(m):
-        acc(F, cm, n + r, F[x + n + r], F[w1 + r], z + n + r)
+        F[w1 + r] = 0.0
+    e = crow + I[I_CPE]
+    for p in range(nw):
+        wp = F[a + p]
+        F[a + p] = 0.0
+        for r in range(m):
+            F[w1 + r] += F[e + r] * wp
+        e += m
+    for r in range(m):
+        acc(F, cm, n + r, F[x + n + r], F[w1 + r], x + n + r)
+
+
+@njit(cache=True)
+def flush_energies(F, I, x):
+    """Bring the energies ``F[x+n:]`` up to date with every cache slot's pending sums."""
+    if I[I_M] == 0:
+        return
+    S, nw = I[I_S], I[I_NW]
+    for mi in range(I[I_NMODES]):
+        ci = I[I_ICI] + mi * I[I_LCI]
+        for s in range(I[ci]):
+            crow = I[I_FCF] + (mi * S + s) * I[I_LC]
+            if F[crow + I[I_CAE] + nw - 1] != 0.0:
+                flush_energy_slot(F, I, crow, x)
 
 
 @njit(cache=True, inline="always")

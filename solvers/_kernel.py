@@ -22,7 +22,7 @@ from __future__ import annotations
 from numba import njit
 
 from ._kern_layout import (F_MAXSTEP, F_PVA, F_T, F_TEND, F_TPEND, F_WA, F_WB, F_ZWIN, I_CPG,
-                           I_CTRL, I_FCF, I_FSNAP0, I_FSNAP1, I_FYS, I_ICI, I_LC, I_LCI,
+                           I_CTRL, I_CBULK, I_FCF, I_FSNAP0, I_FSNAP1, I_FYS, I_ICI, I_LC, I_LCI,
                            I_NMODES, I_S, I_SNAP, I_SNAPM0, I_SNAPM1, I_STATS, I_TRK,
                            I_FCMP, I_FINAL, I_FMF, I_FRESH, I_FS0, I_FULL, I_FW1, I_FW2, I_FWV,
                            I_FWV2, I_FX, I_FXC, I_FXP, I_FXQ, I_FY0, I_FZ, I_HITS, I_ICNT,
@@ -32,9 +32,9 @@ from ._kern_layout import (F_MAXSTEP, F_PVA, F_T, F_TEND, F_TPEND, F_WA, F_WB, F
                            I_PEND_OLD, I_PEND_SW, I_PVK, I_RESETMODE, I_TEV, I_USETEV, I_ZCNT,
                            I_ZPOS)
 from ._kern_math import copyv, expmv, mv, raw, unmanaged2
-from ._kern_step import (acc, advance, advance_poly, energy, noise, products, push_sample,
-                         state_at, step_cached)
-from ._kern_stats import flush_slot, moments_direct, slot_add, track_at, track_stretch
+from ._kern_step import (acc, advance, advance_poly, energy, flush_energies, noise, products,
+                         push_sample, state_at, step_cached)
+from ._kern_stats import buffer_add, flush_slot, moments_direct, track_at, track_stretch
 from ._kernel_scan import cache_fill, cache_lookup, nsub_for, scan
 from ._kernel_select import (SEL_INCONSISTENT, SEL_NEED_MODE, SEL_NEED_RESET, apply_reset,
                              lookup_mode, lookup_reset, select)
@@ -151,6 +151,13 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
             if jumped and I[I_NR] + 1 > cap_r:
                 return BUF_RESETS
             t = F[F_TPEND]
+            if pend == P_SCHED and (n_smp > 0 or jumped) and m > 0:
+                # the energies are read here: bring them up to date (a schedule event
+                # carries them in x; resets never change them)
+                flush_energies(F, I, x)
+                copyv(F, x + n, xp + n, m)
+                if jumped:
+                    copyv(F, x + n, xq + n, m)
             if n_smp == 2:
                 push_sample(SF, cap_s, SI, I, t, F, xp, N, old_mi)
             if n_smp > 0:
@@ -160,7 +167,9 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
                 for i in range(N):
                     if F[xq + i] != F[xp + i]:
                         F[cm + i] = 0.0        # a jump: the old low part is void
-            copyv(F, xn, x, N)
+            # a schedule event leaves the energies in x (their pending slot sums apply to
+            # them); an event located inside an interval carries them up to its time
+            copyv(F, xn, x, n if pend == P_SCHED else N)
             F[F_T] = t
             I[I_MODE] = new_mi
             if jumped or new_mi != old_mi:
@@ -202,8 +211,10 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
             I[I_ZPOS] = pos
             I[I_ZCNT] += 1
             if I[I_ZCNT] >= nz and t - ZF[pos] <= zwin:
+                flush_energies(F, I, x)
                 return ZENO
             if I[I_NE] >= max_ev:
+                flush_energies(F, I, x)
                 return MAX_EVENTS
             continue
         t = F[F_T]
@@ -211,6 +222,7 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
         mb = I[I_FMF] + mi * I[I_LF]
         irow = I[I_IMI] + mi * I[I_LI]
         if t >= t_end:
+            flush_energies(F, I, x)
             if use_t_eval:
                 need = 0
                 while I[I_TEV] + need < n_tev and t_eval[I[I_TEV] + need] <= t_end:
@@ -259,8 +271,6 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
         copyv(F, x, y0, n)
         F[y0 + n] = 1.0
         inwin = stats and h > 0.0 and t >= F[F_WA] and t_next <= F[F_WB]
-        if inwin and I[I_TRK] != mi:
-            track_at(F, I, mi, y0, t)
         j = -1
         tau = 0.0
         crow = -1
@@ -284,6 +294,8 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
             # dense output: t_eval points in [t, t_stop) (t_end too at the end)
             t_stop = t_ev if j >= 0 else t_next
             kq = I[I_TEV]
+            if kq < n_tev and t_eval[kq] <= t_stop:
+                flush_energies(F, I, x)
             while kq < n_tev:
                 te = t_eval[kq]
                 if te > t_stop or (te == t_stop and not (j < 0 and is_last)):
@@ -296,6 +308,7 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
             F[y0 + n] = 1.0
         if j >= 0:
             # guard crossing at t + tau: x (as an increment, like E) and E exactly
+            flush_energies(F, I, x)
             if I[I_PVK] > 0 and F[F_PVA] == 0.0 and I[I[I_ICNT]] == 0:
                 advance_poly(F, I, I[I_PVK], tau, x, xp)    # the root's own polynomial
             else:
@@ -324,6 +337,8 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
                 return NONFINITE
             if inwin and tau > 0.0:
                 moments_direct(F, I, mi, y0, tau)
+                if I[I_TRK] != mi:
+                    track_at(F, I, mi, y0, t)
                 copyv(F, xp, ys, n)
                 F[ys + n] = 1.0
                 track_stretch(F, I, mi, y0, ys, t, tau)
@@ -339,10 +354,11 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
         # no crossing: step to the interval end
         if h > 0.0:
             if crow >= 0:
-                step_cached(F, I, crow, x, x)   # in place
+                step_cached(F, I, crow, x)      # in place; energies deferred to the slot
                 if inwin:
-                    slot_add(F, I, crow, y0)
+                    buffer_add(F, I, mi, crow, t, y0)
             else:
+                flush_energies(F, I, x)
                 advance(F, I, mi, h, x, z)
                 if m > 0:
                     energy(F, I, mi, x, h, z, True)
@@ -353,13 +369,16 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
                 F[F_TPEND] = t
                 I[I_NEED_A] = mi
                 return NONFINITE
-            if inwin:
+            if inwin and not (crow >= 0 and F[crow + I[I_CBULK]] == 1.0):
+                if I[I_TRK] != mi:
+                    track_at(F, I, mi, y0, t)
                 copyv(F, x, ys, n)
                 F[ys + n] = 1.0
                 track_stretch(F, I, mi, y0, ys, t, h)
                 I[I_TRK] = mi
         F[F_T] = t_next
-        if stats:
+        if stats and (t_next == F[F_WA] or t_next == F[F_WB]):
+            flush_energies(F, I, x)
             if t_next == F[F_WA]:
                 snapshot(F, I, x, N, mi, 1)
             if t_next == F[F_WB]:

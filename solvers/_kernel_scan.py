@@ -24,9 +24,11 @@ from ._kern_layout import (F_DT, F_PVA, F_REL, I_CPE, I_CPG, I_CPH, I_CPS, I_FCF
                            I_FMF, I_FPC, I_FPV, I_FRESH, I_FSA, I_FSG, I_FTH, I_FW1, I_FW2,
                            I_FY0, I_FYA, I_FYB, I_FYBUF, I_GS, I_ICI, I_ICNT, I_IMI, I_LC,
                            I_LCI, I_LF, I_LI, I_M, I_N, I_N1, I_NB, I_NEXPM, I_NSUBMIN, I_NW,
-                           I_OAL, I_OG, I_OGD, I_OM, I_ONM, I_OOM, I_ORK, I_PVK, I_S, I_STATS)
+                           I_OAL, I_OG, I_OGD, I_OM, I_ONM, I_OOM, I_ORK, I_PVK, I_S, I_STATS,
+                           I_FX, I_OLAM, I_CBULK, I_CBN)
 from ._kern_math import copyv, expmv, mvinc, newton_or_bisect, rdot
 from ._kern_stats import flush_slot
+from ._kern_step import flush_energy_slot
 from ._kern_roots import THETA_POLY, crossing_poly, guard_poly, taylor_vectors
 from ._linalg import expm2_inc_nb, expm2_nb, expm_nb
 
@@ -92,8 +94,10 @@ def cache_fill(F, I, mi, h, nsub):
     ci = I[I_ICI] + mi * I[I_LCI]
     s = I[ci + 1]
     crow = I[I_FCF] + (mi * S + s) * I[I_LC]
-    if I[ci] == S and I[I_STATS] == 1:
-        flush_slot(F, I, mi, crow)             # the slot's window sums, before it is reused
+    if I[ci] == S:                             # the slot is reused: its sums first
+        flush_energy_slot(F, I, crow, I[I_FX])
+        if I[I_STATS] == 1:
+            flush_slot(F, I, mi, crow)
     F[crow] = h
     alpha = F[mb + I[I_OAL]]
     lq = 0
@@ -130,6 +134,9 @@ def cache_fill(F, I, mi, h, nsub):
             for p in range(nw):
                 F[crow + I[I_CPE] + p * m + r] = Q[nw + r, p] / alpha
     I[ci + 2 + s] = nsub
+    lam, om = F[mb + I[I_OLAM]], F[mb + I[I_OOM]]
+    F[crow + I[I_CBULK]] = 1.0 if (lam * h <= 2.0 and om * h <= 0.5 * math.pi) else 0.0
+    F[crow + I[I_CBN]] = 0.0
     I[ci + 1] = (s + 1) % S
     if I[ci] < S:
         I[ci] += 1

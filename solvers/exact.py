@@ -41,6 +41,30 @@ def _integrand_scale(G, nw):
     return float(2.0 ** np.floor(np.log2(nk / nh)))
 
 
+def _quadratic_part(n1):
+    """Mask of the products ``y_i y_j`` with ``i, j < n`` in ``vech(y y^T)``."""
+    return np.array([j < n1 - 1 for i in range(n1) for j in range(i, n1)])
+
+
+def _affine_rows(R, n1):
+    """Rows over ``vech(y y^T)`` without products of states, as rows over ``y``."""
+    cols = [k for k, (i, j) in enumerate((i, j) for i in range(n1) for j in range(i, n1))
+            if j == n1 - 1]
+    return np.ascontiguousarray(R[:, cols]).reshape(R.shape[0], n1)
+
+
+def _ordered(tracked, n1):
+    """The tracked rows of :func:`~solvers.statistics.track_rows`, affine ones first (the
+    kernel's order), with the signals' row indices renumbered to match."""
+    R, which, scale, offset = tracked
+    quad = np.array([np.any(r[_quadratic_part(n1)] != 0.0) for r in R], dtype=bool)
+    order = np.concatenate([np.flatnonzero(~quad), np.flatnonzero(quad)]).astype(np.int64)
+    new = np.empty_like(order)
+    new[order] = np.arange(order.size)
+    which = np.where(which >= 0, new[np.maximum(which, 0)], -1)
+    return R[order], which, scale, offset
+
+
 class _Tables:
     """Packed ``F``/``I`` arrays; re-laid (every table copied) on growth.
 
@@ -113,15 +137,20 @@ class _Tables:
                 row[L.ok4:L.ok4 + K4.size] = K4b.ravel()
                 row[L.onk4] = np.abs(K4b).sum(axis=0).max()
                 row[L.od4:L.od4 + d4.size] = d4
-        kt = 0 if R is None else R.shape[0]
-        if kt:
-            K = G[:nw, :nw]
-            row[L.otr:L.otr + kt * nw] = R.ravel()
-            row[L.otd:L.otd + kt * nw] = (R @ K).ravel()
+        ka = kq = 0
+        if R is not None and R.shape[0]:
+            # affine rows (no product of two states) are evaluated over y, the rest over w
+            quad = np.array([np.any(r[_quadratic_part(n1)] != 0.0) for r in R], dtype=bool)
+            Ra, Rq = _affine_rows(R[~quad], n1), R[quad]
+            ka, kq = Ra.shape[0], Rq.shape[0]
+            row[L.ota:L.ota + ka * n1] = Ra.ravel()
+            row[L.otad:L.otad + ka * n1] = (Ra @ M).ravel()
+            row[L.otr:L.otr + kq * nw] = Rq.ravel()
+            row[L.otd:L.otd + kq * nw] = (Rq @ G[:nw, :nw]).ravel()
         mi = L.MI(self.I)[i]
         mi[:] = 0
         mi[0], mi[1] = mask, len(guards)
-        mi[L.li - 1] = kt
+        mi[L.li - 2], mi[L.li - 1] = ka, kq
         ng = len(guards)
         if ng:
             G0 = np.empty((ng, n1))
@@ -165,7 +194,7 @@ class _Tables:
         lam = float(np.max(np.abs(ev))) if ev.size else 0.0
         guards = tuple(mode.guards)
         K4 = generator(M, 4) if self.nw4 else None
-        tracked = track_rows(mode.forms) if self.kt else None
+        tracked = _ordered(track_rows(mode.forms), self.n + 1) if self.kt else None
         L = self.lay
         if len(guards) > L.gmax or self.n_modes == L.cap:
             self._relayout(max(L.gmax, len(guards)), 2 * L.cap if self.n_modes == L.cap

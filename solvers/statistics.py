@@ -19,6 +19,7 @@ Examples
 """
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
 
@@ -37,20 +38,32 @@ def monomials(n1: int, degree: int) -> list[tuple[int, ...]]:
     return list(itertools.combinations_with_replacement(range(n1), degree))
 
 
+@functools.lru_cache(maxsize=None)
+def _generator_pattern(n1: int, degree: int):
+    """Index arrays of the product rule: ``K[row, col] += M[i, j]`` for each entry."""
+    basis = monomials(n1, degree)
+    index = {mono: k for k, mono in enumerate(basis)}
+    rows, cols, ii, jj = [], [], [], []
+    for r, mono in enumerate(basis):
+        for pos, i in enumerate(mono):
+            rest = mono[:pos] + mono[pos + 1:]
+            for j in range(n1):
+                rows.append(r)
+                cols.append(index[tuple(sorted(rest + (j,)))])
+                ii.append(i)
+                jj.append(j)
+    return (len(basis), np.array(rows, dtype=np.intp), np.array(cols, dtype=np.intp),
+            np.array(ii, dtype=np.intp), np.array(jj, dtype=np.intp))
+
+
 def generator(M, degree: int) -> np.ndarray:
     """``K`` with ``d/dt w = K w`` for the monomials ``w`` of ``degree`` in ``y``,
     ``dy/dt = M y`` (product rule)."""
     M = np.asarray(M, dtype=float)
-    n1 = M.shape[0]
-    basis = monomials(n1, degree)
-    index = {mono: k for k, mono in enumerate(basis)}
-    K = np.zeros((len(basis), len(basis)))
-    for r, mono in enumerate(basis):
-        for pos, i in enumerate(mono):
-            rest = mono[:pos] + mono[pos + 1:]
-            for j in np.flatnonzero(M[i]):
-                K[r, index[tuple(sorted(rest + (int(j),)))]] += M[i, j]
-    return K
+    size, rows, cols, ii, jj = _generator_pattern(M.shape[0], degree)
+    K = np.zeros(size * size)
+    np.add.at(K, rows * size + cols, M[ii, jj])
+    return K.reshape(size, size)
 
 
 def balance_scales(M, max_iter: int = 100) -> np.ndarray:
@@ -123,21 +136,27 @@ def track_rows(H):
     """
     H = np.atleast_2d(np.asarray(H, dtype=float))
     V, offset = H[:, :-1], H[:, -1].copy()
-    rows, keys = [], {}
-    which = np.full(H.shape[0], -1, dtype=np.int64)
-    scale = np.zeros(H.shape[0])
-    for k, v in enumerate(V):
-        nz = np.flatnonzero(v)
-        if nz.size == 0:
-            continue
-        a = np.max(np.abs(v)) * (1.0 if v[nz[0]] > 0 else -1.0)
-        d = v / a
-        key = tuple(np.round(d, 12))
-        if key not in keys:
-            keys[key] = len(rows)
-            rows.append(np.append(d, 0.0))
-        which[k], scale[k] = keys[key], a
-    R = np.array(rows).reshape(len(rows), H.shape[1])
+    k = H.shape[0]
+    which = np.full(k, -1, dtype=np.int64)
+    scale = np.zeros(k)
+    live = np.flatnonzero(np.any(V != 0.0, axis=1))
+    if live.size == 0:
+        return np.zeros((0, H.shape[1])), which, scale, offset
+    Vl = V[live]
+    first = Vl[np.arange(live.size), np.argmax(Vl != 0.0, axis=1)]
+    a = np.max(np.abs(Vl), axis=1) * np.sign(first)
+    D = Vl / a[:, None]
+    keys = np.round(D, 12) + 0.0               # (+ 0.0: no negative zeros in the keys)
+    seen: dict = {}
+    pick = []
+    for r, row in enumerate(keys):
+        kb = row.tobytes()
+        if kb not in seen:
+            seen[kb] = len(pick)
+            pick.append(r)
+        which[live[r]] = seen[kb]
+    R = np.hstack([D[pick], np.zeros((len(pick), 1))])
+    scale[live] = a
     return R, which, scale, offset
 
 
