@@ -34,7 +34,7 @@ def main(argv=None):
     ap.add_argument("--reps", type=int, default=30, help="replays of the last kernel call")
     args = ap.parse_args(argv)
     model = load(MODEL)
-    simulate(model, t_end=0.01, overrides=OVER, n_samples=None, solver="exact")   # warm
+    simulate(model, t_end=0.01, overrides=OVER, solver="exact")   # warm
     run = exact.kernel_run()
     last = {}
 
@@ -45,7 +45,7 @@ def main(argv=None):
     get = exact.kernel_run
     exact.kernel_run = lambda: recording
     try:
-        res = simulate(model, t_end=args.span, overrides=OVER, n_samples=None, solver="exact")
+        res = simulate(model, t_end=args.span, overrides=OVER, solver="exact")
     finally:
         exact.kernel_run = get
     times = []

@@ -80,6 +80,7 @@ class _Run:
             list(known) + list(self.energy_names)
         self._state_index = {s: i for i, s in enumerate(rt.state_names)}
         self._obs_index = {s: i for i, s in enumerate(rt.signal_names)}
+        self._energy_index = {s: i for i, s in enumerate(self.energy_names)}
         self.checked: set = set()
         self.system = self._system()
 
@@ -170,10 +171,9 @@ class _Run:
                     with np.errstate(all="ignore"):
                         vals = mf.observed(t, X[:self.n], self.rt.input_samples(t, self.p),
                                            self.p)
-                out[k] = np.broadcast_to(np.asarray(vals[self._obs_index[name]], float),
-                                         t.shape)
+                out[k] = vals[self._obs_index[name]]        # a constant broadcasts
             else:
-                out[k] = X[self.n + self.energy_names.index(name)]
+                out[k] = X[self.n + self._energy_index[name]]
         return out
 
     def storage_energies(self, key, t, x) -> dict[str, float]:
@@ -369,6 +369,7 @@ def _result(run, out, win, t_end, events_sampling, compile_seconds, n_derived, n
              "modes": [{"mode": rt.describe(k), "affine": rt.mode(k).affine is not None,
                         "from_cache": rt.mode(k).from_cache} for k in out.modes],
              "compile_seconds": compile_seconds + out.derive_seconds,
+             "load_seconds": float(out.load_seconds),
              "solve_seconds": float(out.solve_seconds)}
     return SimResult(t=t, signals=signals, side=side, mode_index=np.asarray(out.mode_index),
                      modes=list(out.modes), ledger=ledger, stats=stats, success=success,

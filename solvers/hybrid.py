@@ -27,6 +27,7 @@ current reaches zero (state ``x = [i]``, ``di/dt = -1`` while on):
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -221,6 +222,14 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
     -------
     HybridResult
     """
+    load_seconds = 0.0
+    if engine in ("auto", "exact"):
+        # loading the compiled kernel (once per process) is not solving
+        t_load = time.perf_counter()
+        from .exact import run_exact  # noqa: F401
+        from ._aot import kernel_run
+        kernel_run()
+        load_seconds = time.perf_counter() - t_load
     t_wall = time.perf_counter()
     t0, t1 = float(t_span[0]), float(t_span[1])
     if not t1 > t0:
@@ -263,5 +272,6 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
         out = run_stiff(system, cache, resets, t0, t1, x0, mask0, sched_t, sched_b, t_eval,
                         method=method, rtol=rtol, atol=atol, window=window,
                         n_signals=n_signals, **common)
-    return _assemble(out, cache, time.perf_counter() - t_wall, cache.n_switches, window,
-                     n_signals)
+    res = _assemble(out, cache, time.perf_counter() - t_wall, cache.n_switches, window,
+                    n_signals)
+    return dataclasses.replace(res, load_seconds=load_seconds)

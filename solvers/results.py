@@ -166,6 +166,8 @@ class HybridResult(_Bunch):
     window_states : tuple or None
         ``(x0, mode0, x1, mode1)``: the states at the window's ends (left limits) and the
         indices of the modes they were reached in.
+    load_seconds : float
+        Loading the compiled kernel (the first run in a process), not in ``solve_seconds``.
     """
 
     t: np.ndarray
@@ -194,6 +196,7 @@ class HybridResult(_Bunch):
     mode_final: int | None = None
     window_stats: object = None
     window_states: tuple | None = None
+    load_seconds: float = 0.0
 
 
 @dataclass(frozen=True, repr=False)

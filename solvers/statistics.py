@@ -110,19 +110,25 @@ def monomial_scales(d, degree: int) -> np.ndarray:
     return np.array([np.prod(d[list(mono)]) for mono in monomials(len(d), degree)])
 
 
+@functools.lru_cache(maxsize=None)
+def _square_map(n1: int) -> np.ndarray:
+    """0/1 matrix ``S`` (nw^2 x nw4): ``vec(w w^T) -> degree-4 products``."""
+    pairs = monomials(n1, 2)
+    index4 = {mono: k for k, mono in enumerate(monomials(n1, 4))}
+    nw = len(pairs)
+    S = np.zeros((nw * nw, len(index4)))
+    for p in range(nw):
+        for q in range(nw):
+            S[p * nw + q, index4[tuple(sorted(pairs[p] + pairs[q]))]] = 1.0
+    return S
+
+
 def square_coefficients(H, n1: int) -> np.ndarray:
     """Rows over the degree-4 products of ``(h . w)^2`` for each row ``h`` of ``H``
     (over ``vech(y y^T)``)."""
     H = np.atleast_2d(np.asarray(H, dtype=float))
-    pairs = monomials(n1, 2)
-    index4 = {mono: k for k, mono in enumerate(monomials(n1, 4))}
-    nw = len(pairs)
-    target = np.array([[index4[tuple(sorted(pairs[p] + pairs[q]))] for q in range(nw)]
-                       for p in range(nw)]).ravel()
-    out = np.zeros((H.shape[0], len(index4)))
-    for k, h in enumerate(H):
-        out[k] = np.bincount(target, weights=np.outer(h, h).ravel(), minlength=len(index4))
-    return out
+    k, nw = H.shape
+    return (H[:, :, None] * H[:, None, :]).reshape(k, nw * nw) @ _square_map(n1)
 
 
 def track_rows(H):

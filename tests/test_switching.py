@@ -1,77 +1,96 @@
 """Switched models: PWM braking against ngspice, the analytic bounds, engines, jumps.
 
-ngspice (Debian's package) simulates the same circuit with XSPICE ``sidiode``
-ideal diodes (V_f, R_d, 1e9 ohm off) and voltage-controlled switches; see
-tests/reference/ngspice.py. Tolerances: ngspice's trapezoidal rule at its
-step limit (T/200 or Lm/Rm/100) is accurate to about 1e-5 in window means
-(measured against closed forms); the two models differ in off-state leakage
-(1e9 ohm per device there, on top of the same R_leak per terminal), a 1e-8 relative effect;
-our means are exact (energy integrals, and the charge signal for the current).
-Hence 2e-4 relative on every compared mean.
+ngspice (Debian's package) simulates the same circuit with XSPICE ``sidiode`` ideal
+diodes (V_f, R_d, 1e9 ohm off) and voltage-controlled switches; see
+tests/reference/ngspice.py. What is compared is what a user reads: the summary's exact
+window statistics (``res.summary()``, the same as ``bg simulate --json``), with no meter
+added to the model. Tolerances: ngspice at the harness's step (at most T/200, D T/80,
+tau/200) is accurate to ~2e-6 in window means and ~1.2e-5 in RMS values (measured against
+closed forms, tests/test_ngspice_reference.py); the circuits differ in off-state leakage
+(1e9 ohm per device there, on top of the same R_leak per terminal: ~1e-8 relative) and
+ngspice's switches flip 0.6 ns after each ideal edge (the on-time is exact). Hence 1e-4
+relative on means and RMS values, 1e-4 of the peak on extremes.
 """
 import os
 import warnings
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
-from bondgraph import Model, load, simulate
-from bondgraph.model import SignalSpec
-from bondgraph import JumpWarning, compile_model
+from bondgraph import JumpWarning, Model, compile_model, load, simulate
 from tests.reference import knee as ref
 from tests.reference.ngspice import run_braking
 
 MODELS = os.path.join(os.path.dirname(__file__), "..", "models")
 BRAKING = load(os.path.join(MODELS, "pwm_braking.yaml"))
-# the same model plus the charge through the motor, for an exact mean current
-METERED = replace(BRAKING, signals=(SignalSpec("charge", "coil"),))
-TOL = 2e-4
+TOL = 1e-4
 
 
-def run(over, periods=20, per_period=4, solver="auto", t_min=0.01):
-    T = 1.0 / over["f_pwm"]
-    n_per = max(periods, int(np.ceil(t_min / T)))
-    t_end = n_per * T
-    window = (max(0.0, t_end - 10 * T), t_end)
-    res = simulate(METERED, t_end, overrides=over, window=window, solver=solver,
-                   samples=n_per * per_period + 1)
-    return res, window
-
-
-def assert_balanced(res, window=None):
+def assert_balanced(res, window=None, tol=1e-9):
     led = res.ledger_over(window) if window else res.ledger
-    assert abs(led.residual) <= 1e-9 * led.scale, led.as_dict()
+    assert abs(led.residual) <= tol * led.scale, led.as_dict()
 
 
-CASES = [  # (f_pwm, duty, omega_k, V_uc0): capacitor below and above the back-EMF
-    (100.0, 0.5, 1.5, 12.0), (1600.0, 0.2, 1.5, 12.0), (6400.0, 0.5, 1.2, 12.0),
-    (25600.0, 0.8, 1.5, 12.0), (100.0, 0.3, 1.5, 20.0), (1600.0, 0.5, 1.5, 20.0),
-    (6400.0, 0.7, 1.5, 20.0), (25600.0, 0.5, 1.5, 20.0),
-]
+FREQUENCIES = [100.0, 400.0, 1600.0, 6400.0, 25600.0]
+DUTIES = [0.2, 0.5, 0.8]
 
 
-@pytest.mark.parametrize("f,duty,omega,vuc", CASES)
-def test_pwm_braking_matches_ngspice(f, duty, omega, vuc):
+@pytest.mark.parametrize("vuc", [12.0, 20.0], ids=["cap-below-emf", "cap-above-emf"])
+@pytest.mark.parametrize("duty", DUTIES)
+@pytest.mark.parametrize("f", FREQUENCIES)
+def test_summary_means_and_rms_match_ngspice(f, duty, vuc):
+    """The summary's mean, RMS, min and max over a window that starts and ends inside
+    PWM intervals, against ngspice's waveforms over the same window."""
+    omega = 1.5
     over = {"f_pwm": f, "duty": duty, "omega_k": omega, "V_uc0": vuc}
-    res, w = run(over)
+    T = 1.0 / f
+    n_per = max(12, int(np.ceil(0.004 / T)))
+    t_end = n_per * T
+    window = (t_end - 6.37 * T, t_end - 0.41 * T)        # neither end on an edge
+    res = simulate(BRAKING, t_end, overrides=over, window=window, samples=11)
+    assert res.success, res.message
+    doc = res.summary()
     p = compile_model(BRAKING).values(over)
     emf = p["keq"] * omega
     assert (emf > vuc + 2 * p["V_f"]) == (vuc == 12.0)      # both regimes covered
-    ng = run_braking(emf=emf, f_pwm=f, duty=duty, V_uc0=vuc, t_end=res.t[-1], window=w,
+    ng = run_braking(emf=emf, f_pwm=f, duty=duty, V_uc0=vuc, t_end=t_end, window=window,
                      Rm=p["Rm"], Lm=p["Lm"], R_on=p["R_on"], V_f=p["V_f"], R_d=p["R_d"],
                      C_uc=p["C_uc"], R_leak=p["R_leak"])
-    assert res.success, res.message
-    led = res.ledger_over(w)
-    dt = w[1] - w[0]
-    emf_energy = led.supplied["omega_k"] - led.dissipated["beq"]
-    i_mean = (np.interp(w[1], res.t, res["charge"]) - np.interp(w[0], res.t, res["charge"])) / dt
-    assert i_mean == pytest.approx(ng["mean_current"], rel=TOL, abs=1e-6)
-    assert led.stored["Cuc"] / dt == pytest.approx(ng["mean_power_cap"], rel=TOL, abs=1e-6)
-    assert emf_energy / dt == pytest.approx(ng["mean_power_emf"], rel=TOL, abs=1e-6)
-    assert led.stored["Cuc"] / emf_energy == pytest.approx(ng["efficiency"], rel=TOL)
-    assert_balanced(res, w)
+    peak = max(abs(ng["max_current"]), abs(ng["min_current"]))
+    assert doc["mean"]["Lm.f"] == pytest.approx(ng["mean_current"], rel=TOL, abs=1e-6 * peak)
+    assert doc["rms"]["Lm.f"] == pytest.approx(ng["rms_current"], rel=TOL, abs=1e-6 * peak)
+    assert doc["max"]["Lm.f"] == pytest.approx(ng["max_current"], abs=TOL * peak)
+    assert doc["min"]["Lm.f"] == pytest.approx(ng["min_current"], abs=TOL * peak)
+    assert doc["mean"]["Cuc.e"] == pytest.approx(ng["mean_v_uc"], rel=TOL)
+    assert doc["rms"]["Cuc.e"] == pytest.approx(ng["rms_v_uc"], rel=TOL)
+    scale = abs(ng["mean_power_emf"]) + 1e-6
+    assert doc["mean"]["Cuc.p"] == pytest.approx(ng["mean_power_cap"], abs=TOL * scale)
+    assert doc["mean"]["keq.p"] == pytest.approx(ng["mean_power_emf"], abs=TOL * scale)
+    assert doc["mean"]["Rm.p"] == pytest.approx(ng["mean_power_rm"], abs=TOL * scale)
+    # the ledger over the same window agrees with the statistics and balances
+    dt = window[1] - window[0]
+    assert doc["energy"]["stored"]["Cuc"] / dt == pytest.approx(doc["mean"]["Cuc.p"],
+                                                                 rel=1e-9, abs=1e-9 * scale)
+    assert abs(doc["energy"]["residual"]) <= 1e-9 * doc["energy"]["total_supplied"]
+    assert_balanced(res)
+
+
+def test_the_grid_covers_both_conduction_modes():
+    """Continuous conduction with the capacitor below the back-EMF; discontinuous (the
+    current falls to the leakage level, emf / 2 R_leak ~ 1e-6 A, every period) above it
+    at low frequency or duty: both regimes are in the grid above."""
+    regimes = set()
+    for f, duty in ((100.0, 0.5), (1600.0, 0.2), (6400.0, 0.2), (25600.0, 0.5)):
+        for vuc in (12.0, 20.0):
+            res = simulate(BRAKING, 0.01, overrides={"f_pwm": f, "duty": duty,
+                                                       "omega_k": 1.5, "V_uc0": vuc},
+                           window=(0.005, 0.01), samples=11)
+            dcm = res.min("Lm.f") < 1e-5
+            assert not (dcm and vuc == 12.0)
+            regimes.add(dcm)
+            if dcm:
+                assert res.stats["n_events_located"] > 0      # the diodes turn off
+    assert regimes == {True, False}
 
 
 @pytest.mark.parametrize("theta", [0.3, 0.852, 1.3])
@@ -138,8 +157,9 @@ def test_duty_zero_is_open_leads_eq11(theta):
 
 def test_exact_and_stiff_engines_agree():
     over = {"f_pwm": 1600.0, "duty": 0.1, "omega_k": 1.5, "V_uc0": 20.0}   # discontinuous
-    a, w = run(over, periods=6, per_period=50, solver="exact", t_min=0)
-    b, _ = run(over, periods=6, per_period=50, solver="stiff", t_min=0)
+    t_end, w = 6 / 1600.0, (0.5 / 1600.0, 5.7 / 1600.0)
+    a = simulate(BRAKING, t_end, overrides=over, window=w, solver="exact", samples=301)
+    b = simulate(BRAKING, t_end, overrides=over, window=w, solver="stiff", samples=301)
     assert a.stats["engine"] == "exact" and b.stats["engine"] == "stiff"
     assert a.stats["n_events_located"] == b.stats["n_events_located"] > 0
     t = a.t[-1]
@@ -147,6 +167,13 @@ def test_exact_and_stiff_engines_agree():
     for name in ("p_Lm", "q_Cuc", "E[Rm]", "E[omega_k]"):
         np.testing.assert_allclose(b[name][-1], a[name][-1], rtol=1e-6,
                                    atol=1e-9 * abs(a[name]).max())
+    # the window statistics: exact on one, quadrature over the dense output on the other
+    for name in ("Lm.f", "Cuc.p", "Rm.p", "keq.p"):
+        scale = max(abs(a.max(name)), abs(a.min(name)))
+        for what in ("mean", "rms", "max", "min"):
+            assert getattr(b, what)(name) == pytest.approx(getattr(a, what)(name),
+                                                           abs=1e-5 * scale), (name, what)
+    assert b.summary()["quadrature_error"]["Lm.f"] < 1e-6 * a.max("Lm.f")
     assert_balanced(a)
     assert_balanced(b)
 
