@@ -8,8 +8,9 @@ of every module that writes or reads cached code and of the sympy and numpy
 versions (an edit there, or an upgrade, starts afresh). Files are written
 atomically, with each mode's compiled code object beside its source (marshal;
 the Python version is in the key). They are our own generated code, never
-model text, and they are executed only from a folder owned by the user and
-writable by nobody else: anything else is ignored (and derived again).
+model text, and they are executed only from a folder (and a cache root) owned
+by the user and writable by nobody else, and each file names the structure it
+belongs to: anything else is ignored (and derived again).
 
 Examples
 --------
@@ -130,9 +131,10 @@ class DiskCache:
         self.enabled = enabled and os.environ.get("BONDGRAPH_NO_CACHE") is None
 
     def _trusted(self, *paths) -> bool:
-        return all(_private(p) for p in (self.dir, *paths))
+        return all(_private(p) for p in (self.root, self.dir, *paths))
 
     def _makedirs(self) -> None:
+        os.makedirs(self.root, mode=0o700, exist_ok=True)
         os.makedirs(self.dir, mode=0o700, exist_ok=True)
 
     # -- the runtime ----------------------------------------------------------------
@@ -173,7 +175,7 @@ class DiskCache:
                 return None
             with open(base + ".json", encoding="utf-8") as fh:
                 meta = json.load(fh)
-            if meta.get("key") != list(key):
+            if meta.get("key") != list(key) or meta.get("structure") != self.key:
                 return None
             code = _load_code(base + ".code") if self._trusted(base + ".code") else None
             if code is not None:
@@ -200,7 +202,8 @@ class DiskCache:
             # includes the Python version, so the marshal format matches)
             code = marshal.dumps(compile(text, base + ".py", "exec"))
             write_atomic(base + ".code", lambda fh: fh.write(code))
-            meta = {**meta, "key": list(key), "functions": list(sources)}
+            meta = {**meta, "key": list(key), "structure": self.key,
+                    "functions": list(sources)}
             write_atomic(base + ".json", lambda fh: fh.write(json.dumps(meta).encode()))
         except (OSError, TypeError) as exc:
             print(f"bondgraph: cache not written ({exc})", file=sys.stderr)

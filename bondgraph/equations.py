@@ -469,7 +469,7 @@ def _solve_assignments(assign, loops, checks) -> dict:
                                 f"the algebraic loop through {', '.join(who)}"))
             sol = A.LUsolve(rhs)
             for v, ex in zip(members, sol):
-                values[v] = sp.together(ex)
+                values[v] = sp.cancel(ex)        # expanded: no (R + r) - R cancellation
             continue
         try:
             sols = sp.solve(eqs, members, dict=True)

@@ -26,6 +26,7 @@ from .elements import ELEMENT_TYPES, SWITCH_KINDS, Role
 from .errors import ExpressionError, ModelError, ModelErrors
 from .expr import names_in
 from .model import ModelSpec
+from .validate import efficiency_errors
 
 __all__ = ["BondGraph", "build_graph", "TIME", "state_name", "input_name"]
 
@@ -130,6 +131,7 @@ def build_graph(spec: ModelSpec) -> BondGraph:
                                      source=e.source, element=name))
 
     errors += _check_names(spec, elements)
+    errors += efficiency_errors(spec)
     if errors:
         raise ModelErrors(errors)
     return BondGraph(spec, g)

@@ -128,7 +128,7 @@ class SimResult:
         if not (0.0 <= w[0] < w[1] <= self.t_end):
             raise ValueError(f"window {w} must satisfy 0 <= t0 < t1 <= t_end = {self.t_end}")
         if w not in self._windows:
-            i, x, key = self._start(w[0], strict=False)
+            i, x, key = self._start(w[0])
             out = self.run.solve((float(self.t[i]), w[1]), x, key, t_eval=np.array([w[1]]),
                                  window=w, **self._solver_options())
             if not out.success:
@@ -172,7 +172,7 @@ class SimResult:
             raise ValueError(f"t={t} is outside the run [0, {self.t_end}]")
         if t == self.t_end and side == "right":
             return dict(self.final)
-        i, x, key = self._start(t, strict=True)
+        i, x, key = self._start(t)
         t_s = float(self.t[i])
         run, names = self.run, self.run.sample_names
         if side == "left" and t > t_s:
@@ -193,12 +193,13 @@ class SimResult:
         vals = run.evaluate(run.rt.mode(mkey), [t], xs, names)[:, 0]
         return dict(zip(names, vals.tolist()))
 
-    def _start(self, t, strict):
-        """The last sample to restart from: at or before ``t`` (before, if ``strict`` and
-        ``t`` is not the start), not a pre-event sample."""
+    def _start(self, t):
+        """The last sample to restart from: strictly before ``t`` (an event at ``t`` itself,
+        and its jump, then belong to what is re-run), or the first sample if ``t`` is the
+        start; never a pre-event sample."""
         if self.run is None or self.t.size == 0:
             raise ValueError("this result cannot be re-run")
-        ok = (self.t < t) | ((self.t <= t) & (not strict or t == self.t[0]))
+        ok = (self.t < t) | (self.t <= self.t[0]) & (t <= self.t[0])
         ok &= self.side != -1
         i = int(np.nonzero(ok)[0][-1])
         return i, self.run_state(i), self.modes[self.mode_index[i]]

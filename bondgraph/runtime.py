@@ -220,9 +220,15 @@ def _check_failure(kind, v) -> str | None:
     if kind == "nonzero":
         return "is zero" if np.all(v == 0.0) else None
     if kind == "regular":
+        # singular when the determinant vanishes against Hadamard's bound (the product of
+        # the row norms): invariant to row scaling, so a 1e10 ohm leak across a 0.01 ohm
+        # switch (condition number 1e12) is regular, and a dependent loop is not
         k = int(round(math.sqrt(v.size)))
-        cond = np.linalg.cond(v.reshape(k, k))
-        return None if cond < 1e12 else f"is singular (condition number {cond:.3g})"
+        M = v.reshape(k, k)
+        norms = np.linalg.norm(M, axis=1)
+        ratio = abs(np.linalg.det(M / np.where(norms > 0, norms, 1.0)[:, None])) \
+            if np.all(norms > 0) else 0.0
+        return None if ratio > 1e-13 else f"is singular (|det| / Hadamard bound {ratio:.1e})"
     probes = np.array([0.1, 0.37, -0.23])
     return None if np.all(np.abs(v) <= 1e-8 * (1 + np.abs(probes))) else \
         "is not a real inverse"

@@ -27,7 +27,7 @@ from .elements import ELEMENT_TYPES, Role
 from .errors import ModelError, ModelErrors
 from .model import ModelSpec
 
-__all__ = ["validate"]
+__all__ = ["validate", "efficiency_errors"]
 
 
 def validate(spec: ModelSpec, values: dict, *, switches=(), initial=None, state_names=(),
@@ -64,7 +64,7 @@ def validate(spec: ModelSpec, values: dict, *, switches=(), initial=None, state_
         if not math.isfinite(v):
             errors.append(ModelError(f"the initial value of state '{name}' is not finite "
                                      f"({v})", source=spec.source_of(name), element=name))
-    errors += _efficiency(spec)
+    errors += efficiency_errors(spec)
     if t_end is not None and not (math.isfinite(t_end) and t_end > 0):
         errors.append(ModelError(f"the end time must be finite and > 0, got {t_end:g}",
                                  source=spec.source_of(None)))
@@ -81,7 +81,9 @@ def validate(spec: ModelSpec, values: dict, *, switches=(), initial=None, state_
         raise ModelErrors(errors)
 
 
-def _efficiency(spec):
+def efficiency_errors(spec) -> list:
+    """What is wrong with the ``efficiency`` a spec declares (structural: also run by
+    :func:`bondgraph.graph.build_graph`, hence by ``bg check``)."""
     eff = spec.efficiency
     if eff is None:
         return []

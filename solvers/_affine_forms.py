@@ -12,6 +12,8 @@ Examples
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 __all__ = ["augment", "pair_index", "quadratic_generator"]
@@ -76,7 +78,6 @@ def quadratic_generator(A, b, quadratic=None):
     M = augment(A, b)
     n1 = M.shape[0]
     n = n1 - 1
-    P = pair_index(n1)
     nw = n1 * (n1 + 1) // 2
     if quadratic is None:
         Q, Lk, c = np.zeros((0, n, n)), np.zeros((0, n)), np.zeros(0)
@@ -87,18 +88,31 @@ def quadratic_generator(A, b, quadratic=None):
         c = c.reshape(-1)
     m = Q.shape[0]
     G = np.zeros((nw + m, nw + m))
+    # d(y_i y_j) = sum_k M_ik y_k y_j + y_i M_jk y_k (the product rule, vectorized)
+    rows, cols, ii, kk = _product_rule(n1)
+    np.add.at(G, (rows, cols), M[ii, kk])
+    if m:
+        P = pair_index(n1)
+        H = np.zeros((m, nw))
+        iu, ju = np.triu_indices(n)
+        sym = Q + np.transpose(Q, (0, 2, 1)) - Q * np.eye(n)[None]   # y_i y_j, i <= j
+        H[:, P[iu, ju]] = sym[:, iu, ju]
+        H[:, P[np.arange(n), n]] += Lk
+        H[:, P[n, n]] += c
+        G[nw:, :nw] = H
+    return G
+
+
+@functools.lru_cache(maxsize=None)
+def _product_rule(n1):
+    """Index arrays of ``G[p, P[k, j]] += M[i, k]`` and ``G[p, P[i, k]] += M[j, k]``."""
+    P = pair_index(n1)
+    rows, cols, ii, kk = [], [], [], []
     for i in range(n1):
         for j in range(i, n1):
-            p = P[i, j]
-            # d(y_i y_j) = sum_k M_ik y_k y_j + y_i M_jk y_k
             for k in range(n1):
-                G[p, P[k, j]] += M[i, k]
-                G[p, P[i, k]] += M[j, k]
-    for r in range(m):
-        row = G[nw + r]
-        for i in range(n):
-            for j in range(n):
-                row[P[i, j]] += Q[r, i, j]
-            row[P[i, n]] += Lk[r, i]
-        row[P[n, n]] += c[r]
-    return G
+                rows += [P[i, j], P[i, j]]
+                cols += [P[k, j], P[i, k]]
+                ii += [i, j]
+                kk += [k, k]
+    return (np.array(rows), np.array(cols), np.array(ii), np.array(kk))

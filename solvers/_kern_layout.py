@@ -20,8 +20,10 @@ Sections (dimensions: ``n`` states, ``m`` energy integrals, ``N = n + m``,
 ``g`` guards per mode):
 
 * mode ``mi``: floats at ``I[I_FMF] + mi * I[I_LF]`` (fields ``MODE_ROW``), ints at
-  ``I[I_IMI] + mi * I[I_LI]``: ``[key, n_guards, dir_0, switch_0, ..., n_affine, n_quad]``
-  (tracked signals: ``n_affine`` rows over ``y``, then ``n_quad`` over ``vech(y y^T)``);
+  ``I[I_IMI] + mi * I[I_LI]``: ``[key, n_guards, dir_0, switch_0, ..., n_affine, n_quad,
+  memo]`` (tracked signals: ``n_affine`` rows over ``y``, then ``n_quad`` over
+  ``vech(y y^T)``; ``memo``: ``MEMO`` pairs ``(forced key + 1, selected key)`` of the last
+  events from this mode, 0 when empty);
 * cache slot ``(mi, s)``: floats at ``I[I_FCF] + (mi*S + s) * I[I_LC]`` (``CACHE_ROW``),
   ints at ``I[I_ICI] + mi * (2 + S)``: ``[count, next, nsub_0, ...]``;
 * statistics of mode ``mi`` over the window: floats at ``I[I_FST] + mi * I[I_LST]``
@@ -192,6 +194,7 @@ N_POLY = 3 * 33         # 3 derivative orders x (KP + 1) terms, see solvers._ker
 BCAP = 128              # window intervals buffered per cache slot (statistics in bulk)
 N_PVEC = 35             # Taylor vectors kept (KP + 3)
 CACHE_SLOTS = 4
+MEMO = 4                # events remembered per mode: (forced key, consistent key selected)
 
 _ROW_TABLES = (MODE_ROW, CACHE_ROW, STATS_ROW)
 _NAMES = ([name for name, _ in INT_SLOTS] + [f[0] for t in _ROW_TABLES for f in t] +
@@ -237,7 +240,7 @@ class Layout:
                 off += _size(size, dims)
             setattr(self, length, off)
             setattr(dims, length.upper(), off)
-        self.li = 4 + 2 * g
+        self.li = 4 + 2 * g + 2 * MEMO
         self.lci = 2 + CACHE_SLOTS
         self.lri = 4 + N
         dims.LI, dims.LCI, dims.LRI = self.li, self.lci, self.lri

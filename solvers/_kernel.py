@@ -115,7 +115,8 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
             forced = I[I_PEND_FORCED]
             old_key = I[I[I_IMI] + old_mi * I[I_LI]] if old_mi >= 0 else forced
             noise(F, I, old_mi, xp)
-            code = select(F, I, old_key, forced, xp, xc, reset_mode == 1 and pend != P_INIT)
+            code = select(F, I, old_key, forced, xp, xc, reset_mode == 1 and pend != P_INIT,
+                          old_mi)
             if code == SEL_NEED_MODE:
                 I[I_NEED_A] = I[info]
                 return NEED_MODE
@@ -126,6 +127,9 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
             if code == SEL_INCONSISTENT:
                 I[I_NEED_A] = I[info + 2]
                 I[I_NEED_B] = forced
+                if pend == P_SCHED:              # the failure's sample: energies up to date
+                    flush_energies(F, I, x)
+                    copyv(F, x + n, xp + n, m)
                 return INCONSISTENT
             new_key = I[info]
             new_mi = lookup_mode(I, new_key)
@@ -365,7 +369,7 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
                 copyv(F, z, x, N)
                 if inwin:
                     moments_direct(F, I, mi, y0, h)
-            if not finite(F, x, N):
+            if not finite(F, x, n):            # (the energies: checked when read)
                 F[F_TPEND] = t
                 I[I_NEED_A] = mi
                 return NONFINITE
@@ -393,7 +397,7 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
                 b = 0
                 while not (diff >> b) & 1:
                     b += 1
-                copyv(F, x, xp, N)
+                copyv(F, x, xp, n)              # the energies stay in x (see the commit)
                 F[F_TPEND] = t_next
                 I[I_PEND] = P_SCHED
                 I[I_PEND_SW] = b

@@ -10,8 +10,8 @@ from __future__ import annotations
 from numba import njit
 
 from ._kern_layout import (F_DT, F_REL, I_AUTO, I_FDA, I_FFL, I_FMF, I_FRF, I_FSA, I_FSG,
-                           I_GS, I_IBITS, I_IINFO, I_IMI, I_IRI, I_IVIS, I_LF, I_LI, I_LRI,
-                           I_M, I_N, I_N1, I_NMODES, I_NRES, I_OGD)
+                           I_GMAX, I_GS, I_IBITS, I_IINFO, I_IMI, I_IRI, I_IVIS, I_LF, I_LI,
+                           I_LRI, I_M, I_N, I_N1, I_NMODES, I_NRES, I_OGD, MEMO)
 
 SEL_OK, SEL_NEED_MODE, SEL_NEED_RESET, SEL_INCONSISTENT = 0, 1, 2, 3
 MAX_COMBO_BITS = 12
@@ -123,7 +123,35 @@ def apply_reset(F, I, ri, x, out):
 
 
 @njit(cache=True, inline="always")
-def select(F, I, old_key, forced, x, xc, two_phase):
+def memo_get(I, old_mi, forced):
+    """The key last selected after an event from mode ``old_mi`` forcing ``forced``, or -1."""
+    if old_mi < 0:
+        return -1
+    base = I[I_IMI] + old_mi * I[I_LI] + 4 + 2 * I[I_GMAX]
+    for q in range(MEMO):
+        if I[base + 2 * q] == forced + 1:
+            return I[base + 2 * q + 1]
+    return -1
+
+
+@njit(cache=True, inline="always")
+def memo_put(I, old_mi, forced, key):
+    """Remember ``forced -> key`` for mode ``old_mi`` (in the first free or the oldest pair)."""
+    if old_mi < 0:
+        return
+    base = I[I_IMI] + old_mi * I[I_LI] + 4 + 2 * I[I_GMAX]
+    q = 0
+    while q < MEMO - 1 and I[base + 2 * q] != 0 and I[base + 2 * q] != forced + 1:
+        q += 1
+    for r in range(q, 0, -1):              # most recent first
+        I[base + 2 * r] = I[base + 2 * r - 2]
+        I[base + 2 * r + 1] = I[base + 2 * r - 1]
+    I[base] = forced + 1
+    I[base + 1] = key
+
+
+@njit(cache=True, inline="always")
+def select(F, I, old_key, forced, x, xc, two_phase, old_mi=-1):
     """Consistent key after an event at state ``F[x:]``, or a request for Python.
 
     Phase 1 judges candidates on the state at the event; phase 2 (only
@@ -140,6 +168,14 @@ def select(F, I, old_key, forced, x, xc, two_phase):
     info, vis, bits = I[I_IINFO], I[I_IVIS], I[I_IBITS]
     auto_mask = I[I_AUTO]
     inv_all = 0
+    # the key selected the last time this mode met this event, if it is consistent now:
+    # the same answer as the search below whenever the consistent key is unique
+    hint = memo_get(I, old_mi, forced)
+    if hint >= 0 and hint != forced:
+        mi = lookup_mode(I, hint)
+        if mi >= 0 and violators(F, I, mi, x) == 0:
+            I[info] = hint
+            return SEL_OK
     for phase in range(1, 3 if two_phase else 2):
         nv = 1
         I[vis] = forced
@@ -170,6 +206,8 @@ def select(F, I, old_key, forced, x, xc, two_phase):
             v = violators(F, I, mi, xs)
             if v == 0:
                 I[info] = key
+                if phase == 1:
+                    memo_put(I, old_mi, forced, key)
                 return SEL_OK
             if not combos:
                 v &= auto_mask

@@ -7,6 +7,8 @@ crossings, mode selection, bookkeeping) runs compiled.
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from . import _kern_codes as K          # return codes: numba-free
@@ -41,9 +43,14 @@ def _integrand_scale(G, nw):
     return float(2.0 ** np.floor(np.log2(nk / nh)))
 
 
+@functools.lru_cache(maxsize=None)
 def _quadratic_part(n1):
     """Mask of the products ``y_i y_j`` with ``i, j < n`` in ``vech(y y^T)``."""
     return np.array([j < n1 - 1 for i in range(n1) for j in range(i, n1)])
+
+
+def _is_quadratic(R, n1):
+    return np.any(R[:, _quadratic_part(n1)] != 0.0, axis=1)
 
 
 def _affine_rows(R, n1):
@@ -57,7 +64,7 @@ def _ordered(tracked, n1):
     """The tracked rows of :func:`~solvers.statistics.track_rows`, affine ones first (the
     kernel's order), with the signals' row indices renumbered to match."""
     R, which, scale, offset = tracked
-    quad = np.array([np.any(r[_quadratic_part(n1)] != 0.0) for r in R], dtype=bool)
+    quad = _is_quadratic(R, n1)
     order = np.concatenate([np.flatnonzero(~quad), np.flatnonzero(quad)]).astype(np.int64)
     new = np.empty_like(order)
     new[order] = np.arange(order.size)
@@ -140,7 +147,7 @@ class _Tables:
         ka = kq = 0
         if R is not None and R.shape[0]:
             # affine rows (no product of two states) are evaluated over y, the rest over w
-            quad = np.array([np.any(r[_quadratic_part(n1)] != 0.0) for r in R], dtype=bool)
+            quad = _is_quadratic(R, n1)
             Ra, Rq = _affine_rows(R[~quad], n1), R[quad]
             ka, kq = Ra.shape[0], Rq.shape[0]
             row[L.ota:L.ota + ka * n1] = Ra.ravel()
@@ -150,7 +157,7 @@ class _Tables:
         mi = L.MI(self.I)[i]
         mi[:] = 0
         mi[0], mi[1] = mask, len(guards)
-        mi[L.li - 2], mi[L.li - 1] = ka, kq
+        mi[2 + 2 * L.gmax], mi[3 + 2 * L.gmax] = ka, kq
         ng = len(guards)
         if ng:
             G0 = np.empty((ng, n1))

@@ -174,7 +174,7 @@ def _phase(get_mode, old, forced, auto_mask, t, x, n, state_for, rel, atol, xnoi
 
 
 def select_mode(get_mode, old, forced, auto_mask, t, x, n, *, reset=None,
-                rel=REL_GUARD_TOL, atol=1e-10, xnoise=None, dt=0.0):
+                rel=REL_GUARD_TOL, atol=1e-10, xnoise=None, dt=0.0, memo=None):
     """Consistent key (bit mask) after an event.
 
     Parameters
@@ -193,6 +193,10 @@ def select_mode(get_mode, old, forced, auto_mask, t, x, n, *, reset=None,
         ``reset(old, new, t, x) -> x`` on masks; enables phase 2.
     rel, atol, xnoise, dt : float, float, ndarray or None, float
         Guard noise: see :func:`violators`.
+    memo : dict, optional
+        ``(old, forced) -> key`` selected at earlier events of the run. A remembered key
+        that is consistent now is taken without the search: the same answer whenever the
+        consistent key is unique (the kernel keeps the same memory).
 
     Returns
     -------
@@ -204,9 +208,15 @@ def select_mode(get_mode, old, forced, auto_mask, t, x, n, *, reset=None,
     InconsistentModeError
     """
     x = np.asarray(x, dtype=float)
+    hint = None if memo is None else memo.get((old, forced))
+    if hint is not None and hint != forced and \
+            violators(get_mode(hint), t, x, n, rel, atol, xnoise, dt) == 0:
+        return hint
     key, inv = _phase(get_mode, old, forced, auto_mask, t, x, n, lambda o, k: x, rel, atol,
                       xnoise, dt)
     if key is not None:
+        if memo is not None:
+            memo[(old, forced)] = key
         return key
     if reset is not None:
         def state_for(o, k):

@@ -105,9 +105,15 @@ def balance_scales(M, max_iter: int = 100) -> np.ndarray:
     return d
 
 
+@functools.lru_cache(maxsize=None)
+def _monomial_index(n1: int, degree: int) -> np.ndarray:
+    return np.array(monomials(n1, degree), dtype=np.intp).reshape(-1, degree)
+
+
 def monomial_scales(d, degree: int) -> np.ndarray:
     """``prod(d[i] for i in mono)`` for each monomial: ``w = diag(.) w~`` when ``y = D y~``."""
-    return np.array([np.prod(d[list(mono)]) for mono in monomials(len(d), degree)])
+    d = np.asarray(d, dtype=float)
+    return np.prod(d[_monomial_index(d.size, degree)], axis=1)
 
 
 @functools.lru_cache(maxsize=None)

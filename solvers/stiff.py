@@ -53,6 +53,8 @@ class _Quadrature:
         h = b - a
         ts = np.concatenate([a + h * _NODES, [a, b]])
         G = np.asarray(mode.observe(ts, sol(ts)), dtype=float).reshape(self.k, ts.size)
+        if not np.all(np.isfinite(G)):
+            return                      # the step's state is reported as non-finite
         g5, g3 = G[:, :5], G[:, 5:8]
         i5, i3 = h * (g5 @ _W5), h * (g3 @ _W3)
         self.integral += i5
@@ -159,6 +161,7 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
     xscale = np.abs(np.asarray(x0, dtype=float)[:n])     # running max |x| (guard noise)
     dt_res = time_resolution(t0, t1)
     quad = _Quadrature(n_signals) if window is not None else None
+    memo: dict = {}                   # (old, forced) -> selected key: see select_mode
     snaps = [None, -1, None, -1]
     inside = [False]                  # the segment being integrated is inside the window
 
@@ -189,10 +192,21 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
                 return t, x, mode.guards[j].switch, None   # violated at start (a reset)
             theta[j] = max(s0, 0.0)
         kw = {} if mode.jac is None else {"jac": mode.jac}
-        solver = Solver(mode.rhs, t, x, t_next, rtol=rtol, atol=atol, max_step=max_step, **kw)
+        nonfinite = (f"the state became non-finite (NaN or infinite) after t={t:.17g}, in "
+                     f"mode {switches_state(system, key)}")
+        try:
+            solver = Solver(mode.rhs, t, x, t_next, rtol=rtol, atol=atol, max_step=max_step,
+                            **kw)
+        except ValueError:          # scipy refuses non-finite values
+            return t, x, -1, nonfinite
         out = (t_next, None, -1, None)
         while solver.status == "running":
-            msg = solver.step()
+            try:
+                with np.errstate(all="ignore"):     # an overflow is reported, not warned
+                    msg = solver.step()
+            except ValueError:
+                out = (solver.t, solver.y, -1, nonfinite)
+                break
             counters["nsteps"] += 1
             if solver.status == "failed":
                 out = (solver.t, solver.y, -1, f"{method} failed at t={solver.t:.17g}: {msg}")
@@ -271,7 +285,7 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
         try:
             new_key = select_mode(cache.get, key, forced, cache.auto_mask, t, x, n,
                                   reset=reset_fn, rel=REL_GUARD_TOL, atol=atol,
-                                  xnoise=xnoise, dt=dt_res)
+                                  xnoise=xnoise, dt=dt_res, memo=memo)
         except InconsistentModeError as err:
             if te is None:
                 sample(t, x, key)
