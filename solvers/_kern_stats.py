@@ -40,6 +40,9 @@ from ._kern_math import EXPMV_FALLBACK, expmv, expmv_int
 from ._linalg import expm_nb
 
 EPS = 2.220446049250313e-16
+# reductions may be reordered (vectorized); no NaN meets them (the states are checked finite
+# after every step); no "no infinities" flag: a running min may start at +inf
+_FAST = {"nnan", "nsz", "reassoc", "contract", "arcp"}
 
 
 @njit(cache=True, inline="always")
@@ -119,7 +122,7 @@ def buffer_add(F, I, mi, crow, t, y0):
         process_buffer(F, I, mi, crow)
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=_FAST)
 def _bulk_moments(F, I, crow, cnt):
     """Sums over the buffered states of their products (and degree-4 products)."""
     n1, nw4 = I[I_N1], I[I_NW4]
@@ -149,7 +152,7 @@ def _bulk_moments(F, I, crow, cnt):
                     q += 1
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=_FAST)
 def _bulk_values(F, I, crow, cnt, coef, d, quad, out):
     """``F[out:out+cnt]`` = the form ``F[coef:]`` (over y, or over vech(y y^T) when
     ``quad``) at each buffered state (the loop over the states is innermost)."""
@@ -174,7 +177,7 @@ def _bulk_values(F, I, crow, cnt, coef, d, quad, out):
                 F[out + b] += c * F[Y + i * BCAP + b] * F[Y + j * BCAP + b]
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=_FAST)
 def _bulk_extremes(F, v, cnt):
     """Min and max of ``F[v:v+cnt]`` (vectorized reductions)."""
     mn, mx = F[v], F[v]
@@ -185,7 +188,7 @@ def _bulk_extremes(F, v, cnt):
     return mn, mx
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=_FAST)
 def _bulk_flips(F, d0, d1, cnt):
     """How many buffered stretches have rates of opposite signs at their ends."""
     k = 0

@@ -1,5 +1,16 @@
-"""Suite-wide options: long grids behind --runslow; any skip fails the run."""
+"""Suite-wide options: a temporary mode cache, long grids behind --runslow; any skip fails
+the run."""
+import os
+import tempfile
+
 import pytest
+
+
+def pytest_configure(config):
+    """Every test compiles into a cache of its own session (never the user's), and the
+    default compiler starts empty."""
+    if not os.environ.get("BONDGRAPH_TEST_KEEP_CACHE"):
+        os.environ["BONDGRAPH_CACHE"] = tempfile.mkdtemp(prefix="bgtest-cache-")
 
 
 def pytest_addoption(parser):

@@ -75,9 +75,10 @@ def test_simulate_json_summary(capsys, tmp_path):
     for key in ("steps", "nfev", "compile_seconds", "solve_seconds"):
         assert key in doc["stats"]
     data = np.load(out_file)
-    assert data["t"][-1] == 0.5 and "theta_k" in data.files
-    # the power signal is e*f of the same element
-    np.testing.assert_allclose(data["Rm.p"], data["Rm.e"] * data["Rm.f"], rtol=1e-12, atol=1e-15)
+    assert data["t"][-1] == 0.5 and "theta_k" in data.files and "side" in data.files
+    # the file holds the samples the summary's final values are the last of
+    for key in ("Lm.f", "theta_k", "E[Rm]"):
+        assert data[key][-1] == pytest.approx(doc["final"][key], rel=1e-15)
 
 
 def test_simulate_csv_output_is_atomic_on_failure(capsys, tmp_path):

@@ -105,6 +105,36 @@ def test_full_knee_matches_independent_lagrange_integration(V, tau, theta0):
     assert_energy_balance(res)
 
 
+def test_full_knee_window_statistics_match_lagrange_quadrature():
+    """The stiff engine's window statistics (Gauss-Legendre over each step's dense output)
+    against Lagrange's equations integrated with extra quadrature states for the integrals
+    of i, i^2 and Rm i^2 (an independent ODE at rtol 1e-11)."""
+    V, tau, theta0 = 6.0, -4.0, 1.0
+    window = (0.1234, 0.3877)
+    res = simulate(load(os.path.join(MODELS, "knee_full.yaml")), 0.4,
+                   overrides={"V": V, "tau_ext": tau, "theta0": theta0}, window=window,
+                   samples=5)
+    assert res.stats["engine"] == "stiff"
+    f = lagrange_rhs()
+    P = list(ref.TABLE_I.values())
+    Rm = ref.TABLE_I["Rm"]
+
+    def augmented(t, y):
+        i = y[2]
+        return list(f(t, y[:3], V, tau, P)) + [i, i * i, Rm * i * i]
+
+    sol = solve_ivp(augmented, (0, 0.4), [theta0, 0, 0, 0, 0, 0], method="Radau",
+                    rtol=1e-11, atol=1e-14, t_eval=window)
+    I = np.diff(sol.y[3:], axis=1)[:, 0] / (window[1] - window[0])
+    assert res.mean("Lm.f") == pytest.approx(I[0], rel=1e-6)
+    assert res.rms("Lm.f") == pytest.approx(np.sqrt(I[1]), rel=1e-6)
+    assert res.mean("Rm.p") == pytest.approx(I[2], rel=1e-6)
+    assert res.summary()["quadrature_error"]["Lm.f"] < 1e-6 * abs(res.mean("Lm.f"))
+    led = res.ledger_over(window)
+    assert led.dissipated["Rm"] == pytest.approx(I[2] * (window[1] - window[0]), rel=1e-6)
+    assert_energy_balance(res)
+
+
 def test_nonlinear_elements_energy_balance_and_steady_state():
     """R with a tanh law charging a C with e = k q^3: q(inf) = (E/k)^(1/3)."""
     m = Model("nl"); m.parameters(E=2.0, R0=5.0, f0=0.5, k=2.0)
