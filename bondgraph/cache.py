@@ -23,12 +23,12 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import importlib.util
 import json
 import marshal
 import os
 import stat
 import sys
-from importlib import metadata
 
 from .results import write_atomic
 
@@ -77,10 +77,13 @@ def cache_root() -> str:
         os.path.expanduser("~"), ".cache", "bondgraph-sim")
 
 
-def _version(dist: str) -> str:
+def _sympy_version() -> str:
+    """sympy's version without importing sympy (nor importlib.metadata: 14 ms)."""
+    spec = importlib.util.find_spec("sympy")
     try:
-        return metadata.version(dist)
-    except metadata.PackageNotFoundError:      # pragma: no cover - installed with us
+        text = open(os.path.join(os.path.dirname(spec.origin), "release.py")).read()
+        return text.split('"')[1]
+    except (AttributeError, OSError, IndexError, TypeError):   # pragma: no cover
         return "?"
 
 
@@ -93,7 +96,8 @@ def code_digest() -> str:
     for name in _CODE_MODULES:
         with open(os.path.join(here, name), "rb") as fh:
             h.update(name.encode() + b"\0" + fh.read())
-    h.update(f"sympy {_version('sympy')} numpy {_version('numpy')} "
+    import numpy
+    h.update(f"sympy {_sympy_version()} numpy {numpy.__version__} "
              f"python {sys.version_info[:2]}".encode())
     return h.hexdigest()[:16]
 
