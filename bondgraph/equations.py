@@ -34,7 +34,7 @@ import sympy as sp
 
 from .causality import Causality, StorageCausality, assign_causality
 from .elements import Role
-from .errors import AlgebraicLoopError, DerivationError, ModelError
+from .errors import AlgebraicLoopError, DerivationError
 from .expr import names_in, parse_assignment, parse_expression
 from .graph import TIME, BondGraph, build_graph, input_name
 from .model import ModelSpec
@@ -301,7 +301,6 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
 
     G = sp.Matrix(len(x_list), 1, [sub(xdot[x]) for x in x_list])
     Ds = list(dsym.values())
-    Dvec = sp.Matrix(Ds)
     if Ds:
         J = sp.zeros(len(Ds), len(x_list))
         w = sp.zeros(len(Ds), 1)

@@ -31,12 +31,13 @@ from numba import njit
 
 from ._kern_layout import (BCAP, I_CA1, I_CA4, I_CBN, I_CBULK, I_CBY, I_FBC, I_FBT, I_FBV, I_FMF,
                            I_FYS, I_CPH, I_FS0, I_FS1, I_FS2, I_FS3, I_FST, I_FTDR,
-                           I_FW1, I_FW2, I_FW4, I_FWV, I_FWV2, I_FYBUF, I_GMAX, I_IMI,
+                           I_FW1, I_FW2, I_FWV, I_FWV2, I_FYBUF, I_GMAX, I_IMI,
                            I_LF, I_LI, I_LST, I_N1, I_NEXPM, I_NW, I_NW4, I_OD2, I_OD4, I_OK2,
                            I_OK4, I_OLAM, I_OM, I_ONK2, I_ONK4, I_ONM, I_OOM, I_OTA, I_OTAD,
                            I_OTD, I_OTR, I_SM1,
                            I_SM4, I_SMAX, I_SMIN, I_STF, I_STMAX, I_STMIN)
-from ._kern_math import EXPMV_FALLBACK, expmv, expmv_int
+from ._kern_math import EXPMV_FALLBACK, expmv, expmv_int, rdot
+from ._kern_step import products
 from ._linalg import expm_nb
 
 EPS = 2.220446049250313e-16
@@ -52,16 +53,6 @@ def kahan(F, s, c, v):
     t = F[s] + y
     F[c] = (t - F[s]) - y
     F[s] = t
-
-
-@njit(cache=True, inline="always")
-def products2(F, y, n1, w):
-    """``F[w:] = vech(y y^T)`` of ``F[y:y+n1]`` (row by row, upper triangle)."""
-    p = 0
-    for i in range(n1):
-        for j in range(i, n1):
-            F[w + p] = F[y + i] * F[y + j]
-            p += 1
 
 
 @njit(cache=True, inline="always")
@@ -344,21 +335,13 @@ def moments_direct(F, I, mi, y0, tau):
     mb = I[I_FMF] + mi * I[I_LF]
     st = I[I_FST] + mi * I[I_LST]
     wv, wv2 = I[I_FWV], I[I_FWV2]
-    products2(F, y0, n1, wv)
+    products(F, y0, n1, wv)
     _integrate_into(F, I, mi, mb + I[I_OK2], nw, nw, F[mb + I[I_ONK2]], mb + I[I_OD2], tau,
                     wv, wv2, st + I[I_SM1])
     if nw4 > 0:
         products4(F, y0, n1, wv)
         _integrate_into(F, I, mi, mb + I[I_OK4], nw4, nw4, F[mb + I[I_ONK4]], mb + I[I_OD4],
                         tau, wv, wv2, st + I[I_SM4])
-
-
-@njit(cache=True, inline="always")
-def _form(F, r, w, nw):
-    s = 0.0
-    for p in range(nw):
-        s += F[r + p] * F[w + p]
-    return s
 
 
 @njit(cache=True, inline="always")
@@ -390,10 +373,10 @@ def track_at(F, I, mi, y, t):
         _extreme(F, smin, smax, tmin, tmax, r, v, t)
     if kq:
         w = I[I_FS2]
-        products2(F, y, n1, w)
+        products(F, y, n1, w)
         rows = mb + I[I_OTR]
         for r in range(kq):
-            _extreme(F, smin, smax, tmin, tmax, ka + r, _form(F, rows + r * nw, w, nw), t)
+            _extreme(F, smin, smax, tmin, tmax, ka + r, rdot(F, rows + r * nw, w, nw), t)
 
 
 @njit(cache=True)
@@ -402,7 +385,7 @@ def _point(F, I, mi, y0, tau, yb):
     n1 = I[I_N1]
     mb = I[I_FMF] + mi * I[I_LF]
     expmv(F, mb + I[I_OM], n1, F[mb + I[I_ONM]], tau, y0, yb, I[I_FS0], I[I_FS1])
-    products2(F, yb, n1, I[I_FS3])
+    products(F, yb, n1, I[I_FS3])
 
 
 @njit(cache=True)
@@ -412,9 +395,9 @@ def _row_at(F, I, mi, r, ka, rate):
     mb = I[I_FMF] + mi * I[I_LF]
     if r < ka:
         base = mb + (I[I_OTAD] if rate else I[I_OTA]) + r * n1
-        return _form(F, base, I[I_FYBUF], n1)
+        return rdot(F, base, I[I_FYBUF], n1)
     base = mb + (I[I_OTD] if rate else I[I_OTR]) + (r - ka) * nw
-    return _form(F, base, I[I_FS3], nw)
+    return rdot(F, base, I[I_FS3], nw)
 
 
 @njit(cache=True)
@@ -464,10 +447,10 @@ def _rates(F, I, mi, y, w, ka, kq, out):
     mb = I[I_FMF] + mi * I[I_LF]
     rows = mb + I[I_OTAD]
     for r in range(ka):
-        F[out + r] = _form(F, rows + r * n1, y, n1)
+        F[out + r] = rdot(F, rows + r * n1, y, n1)
     rows = mb + I[I_OTD]
     for r in range(kq):
-        F[out + ka + r] = _form(F, rows + r * nw, w, nw)
+        F[out + ka + r] = rdot(F, rows + r * nw, w, nw)
 
 
 @njit(cache=True)
@@ -495,7 +478,7 @@ def track_stretch(F, I, mi, y0, y1, t, tau):
     prev_r, cur_r = I[I_FTDR], I[I_FTDR] + kt
     w = I[I_FWV]
     if kq:
-        products2(F, y0, n1, w)
+        products(F, y0, n1, w)
     _rates(F, I, mi, y0, w, ka, kq, prev_r)
     x = F[mb + I[I_OLAM]] * tau
     K = 0 if x <= 2.0 else min(int(math.ceil(math.log2(x / 2.0))), 60)
@@ -510,7 +493,7 @@ def track_stretch(F, I, mi, y0, y1, t, tau):
             b = b_seg if j == q - 1 else prev + (j + 1) * (b_seg - prev) / q
             if b == tau:
                 if kq:
-                    products2(F, y1, n1, w)
+                    products(F, y1, n1, w)
                 _rates(F, I, mi, y1, w, ka, kq, cur_r)
             else:
                 _point(F, I, mi, y0, b, yb)

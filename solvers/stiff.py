@@ -58,7 +58,8 @@ class _Quadrature:
         g5, g3 = G[:, :5], G[:, 5:8]
         i5, i3 = h * (g5 @ _W5), h * (g3 @ _W3)
         self.integral += i5
-        self.integral_sq += h * ((g5 * g5) @ _W5)
+        with np.errstate(over="ignore"):   # an overflow is a non-finite result, reported
+            self.integral_sq += h * ((g5 * g5) @ _W5)
         self.error += np.abs(i5 - i3)
         lo, hi = np.argmin(G, axis=1), np.argmax(G, axis=1)
         rows = np.arange(self.k)

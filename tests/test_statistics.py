@@ -112,7 +112,8 @@ def exact_stats(t0, t1, t_end):
 def test_pwm_rl_mean_rms_min_max_closed_form(window):
     t_end = 0.012
     res = simulate(switched_rl(), t_end, window=window, samples=5)
-    assert res.stats["engine"] == "exact" and res.stats["n_mode_switches"] == 23   # 11 on and 12 off edges
+    assert res.stats["engine"] == "exact"
+    assert res.stats["n_mode_switches"] == 23          # 11 on and 12 off edges
     t0, t1 = window
     I1, I2, P2, lo, hi = exact_stats(t0, t1, t_end)
     dt = t1 - t0

@@ -12,7 +12,6 @@ ngspice's switches flip 0.6 ns after each ideal edge (the on-time is exact). Hen
 relative on means and RMS values, 1e-4 of the peak on extremes.
 """
 import os
-import warnings
 
 import numpy as np
 import pytest
