@@ -179,6 +179,7 @@ def main():
         radau_restart_baseline(system, t_short, x0)
         return (time.perf_counter() - t0) / t_short
 
+    radau_restart_baseline(system, 1e-3, x0)          # scipy's first-use costs, not timed
     rounds = []
     for _ in range(ROUNDS):
         e1, w1, doc = exact_round()

@@ -38,8 +38,8 @@ FORMAT = "4"
 _RUNTIME = "runtime.json"
 _NAMESPACE: dict = {}
 # every module whose edit changes what is written to, or how it is read from, the cache
-_CODE_MODULES = ("cache.py", "causality.py", "elements.py", "equations.py", "expr.py",
-                 "graph.py", "model.py", "numcode.py", "runtime.py", "symbolic.py")
+_CODE_MODULES = ("cache.py", "causality.py", "compiler.py", "elements.py", "equations.py",
+                 "expr.py", "graph.py", "model.py", "numcode.py", "runtime.py", "symbolic.py")
 
 
 def _numpy_names() -> dict:
