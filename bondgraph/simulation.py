@@ -81,6 +81,7 @@ class _Run:
         self._state_index = {s: i for i, s in enumerate(rt.state_names)}
         self._obs_index = {s: i for i, s in enumerate(rt.signal_names)}
         self._energy_index = {s: i for i, s in enumerate(self.energy_names)}
+        self._plans: dict = {}
         self.checked: set = set()
         self.system = self._system()
 
@@ -156,24 +157,38 @@ class _Run:
             rows[k] = F[r]
         return rows
 
+    def _plan(self, names):
+        """Where each of ``names`` comes from: rows of the full state, and (row, index)
+        pairs of the observed signals (cached per list of names)."""
+        key = tuple(names)
+        plan = self._plans.get(key)
+        if plan is None:
+            from_x, from_obs = [], []
+            for k, name in enumerate(key):
+                if name in self._state_index:
+                    from_x.append((k, self._state_index[name]))
+                elif name in self._obs_index:
+                    from_obs.append((k, self._obs_index[name]))
+                else:
+                    from_x.append((k, self.n + self._energy_index[name]))
+            plan = self._plans[key] = (np.array([a for a, _ in from_x], dtype=np.intp),
+                                       np.array([b for _, b in from_x], dtype=np.intp),
+                                       from_obs)
+        return plan
+
     def evaluate(self, mf, t, X, names) -> np.ndarray:
         """``names`` (states, observed signals, energy integrals) at times ``t`` and full
         states ``X`` (columns), all in mode ``mf``."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         X = np.asarray(X, dtype=float).reshape(self.n + self.m, t.size)
-        vals = None
+        rows_x, idx_x, from_obs = self._plan(names)
         out = np.empty((len(names), t.size))
-        for k, name in enumerate(names):
-            if name in self._state_index:
-                out[k] = X[self._state_index[name]]
-            elif name in self._obs_index:
-                if vals is None:
-                    with np.errstate(all="ignore"):
-                        vals = mf.observed(t, X[:self.n], self.rt.input_samples(t, self.p),
-                                           self.p)
-                out[k] = vals[self._obs_index[name]]        # a constant broadcasts
-            else:
-                out[k] = X[self.n + self._energy_index[name]]
+        out[rows_x] = X[idx_x]
+        if from_obs:
+            with np.errstate(all="ignore"):
+                vals = mf.observed(t, X[:self.n], self.rt.input_samples(t, self.p), self.p)
+            for k, j in from_obs:
+                out[k] = vals[j]                            # a constant broadcasts
         return out
 
     def storage_energies(self, key, t, x) -> dict[str, float]:

@@ -222,14 +222,15 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
     -------
     HybridResult
     """
-    load_seconds = 0.0
+    # loading the compiled kernel or scipy's integrators (once per process) is not solving
+    t_load = time.perf_counter()
     if engine in ("auto", "exact"):
-        # loading the compiled kernel (once per process) is not solving
-        t_load = time.perf_counter()
         from .exact import run_exact  # noqa: F401
         from ._aot import kernel_run
         kernel_run()
-        load_seconds = time.perf_counter() - t_load
+    if engine == "stiff":
+        from . import stiff  # noqa: F401
+    load_seconds = time.perf_counter() - t_load
     t_wall = time.perf_counter()
     t0, t1 = float(t_span[0]), float(t_span[1])
     if not t1 > t0:
@@ -268,7 +269,11 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
                                    z0, zi, zi, np.zeros((0, cache.N)), np.zeros((0, cache.N)),
                                    status=-1, message=f"exact engine not applicable: {err}")
     if out is None:
-        from .stiff import run_stiff
+        t_load = time.perf_counter()
+        from .stiff import run_stiff           # scipy's integrators: loading, not solving
+        t_imp = time.perf_counter() - t_load
+        load_seconds += t_imp
+        t_wall += t_imp
         out = run_stiff(system, cache, resets, t0, t1, x0, mask0, sched_t, sched_b, t_eval,
                         method=method, rtol=rtol, atol=atol, window=window,
                         n_signals=n_signals, **common)
