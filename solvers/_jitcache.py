@@ -23,7 +23,7 @@ from pathlib import Path
 _HERE = Path(__file__).resolve().parent
 _SOURCES = ("_linalg.py", "affine.py", "_kern_layout.py", "_kern_math.py",
             "_kernel_select.py", "_kern_roots.py", "_kernel_scan.py", "_kern_step.py",
-            "_kern_codes.py", "_kern_stats.py", "_kernel.py")
+            "_kern_codes.py", "_kern_eig.py", "_kern_stats.py", "_kernel.py")
 
 
 def sources_digest():

@@ -33,9 +33,10 @@ from ._kern_layout import (BCAP, I_CA1, I_CA4, I_CBN, I_CBULK, I_CBY, I_FBC, I_F
                            I_FYS, I_CPH, I_FS0, I_FS1, I_FS2, I_FS3, I_FST, I_FTDR,
                            I_FW1, I_FW2, I_FWV, I_FWV2, I_FYBUF, I_GMAX, I_IMI,
                            I_LF, I_LI, I_LST, I_N1, I_NEXPM, I_NW, I_NW4, I_OD2, I_OD4, I_OK2,
-                           I_OK4, I_OLAM, I_OM, I_ONK2, I_ONK4, I_ONM, I_OOM, I_OTA, I_OTAD,
+                           I_OEIG, I_OK4, I_OLAM, I_OM, I_ONK2, I_ONK4, I_ONM, I_OOM, I_OTA, I_OTAD,
                            I_OTD, I_OTR, I_SM1,
                            I_SM4, I_SMAX, I_SMIN, I_STF, I_STMAX, I_STMIN)
+from ._kern_eig import eig_apply, eig_integral, stiff_eigen
 from ._kern_math import EXPMV_FALLBACK, expmv, expmv_int, rdot
 from ._kern_step import products
 from ._linalg import expm_nb
@@ -290,13 +291,22 @@ def process_buffer(F, I, mi, crow):
 
 
 @njit(cache=True)
-def _integrate_into(F, I, mi, k2, ld, d, nrm, sc, tau, v, out, sm):
-    """``S[sm:] += int_0^tau exp(K s) ds @ F[v:]`` (compensated), with the balanced
-    generator ``Dw^-1 K Dw`` at ``F[k2:]`` and the scales ``Dw`` at ``F[sc:]``; ``v`` is
-    overwritten."""
+def _integrate_into(F, I, mi, degree, tau, v, out, sm):
+    """``S[sm:] += int_0^tau exp(K s) ds @ F[v:]`` (compensated) for the products of
+    ``degree`` (2 or 4) of mode ``mi``: with its balanced generator ``Dw^-1 K Dw`` and scales
+    ``Dw``, or, beyond the Taylor range, in its eigen coordinates (:mod:`solvers._kern_eig`).
+    ``v`` is overwritten."""
+    mb = I[I_FMF] + mi * I[I_LF]
+    if degree == 2:
+        k2, d, nrm, sc = mb + I[I_OK2], I[I_NW], F[mb + I[I_ONK2]], mb + I[I_OD2]
+    else:
+        k2, d, nrm, sc = mb + I[I_OK4], I[I_NW4], F[mb + I[I_ONK4]], mb + I[I_OD4]
     for p in range(d):
         F[v + p] /= F[sc + p]
-    integral_apply(F, I, k2, ld, d, nrm, tau, v, out)
+    if nrm * tau > EXPMV_FALLBACK and F[mb + I[I_OEIG]] == 1.0:
+        eig_integral(F, I, mi, degree, v, tau, out)
+    else:
+        integral_apply(F, I, k2, d, d, nrm, tau, v, out)
     for p in range(d):
         kahan(F, sm + p, sm + d + p, F[out + p] * F[sc + p])
 
@@ -315,16 +325,14 @@ def flush_slot(F, I, mi, crow):
         for p in range(nw):
             F[wv + p] = F[a + p]
             F[a + p] = 0.0
-        _integrate_into(F, I, mi, mb + I[I_OK2], nw, nw, F[mb + I[I_ONK2]], mb + I[I_OD2], h,
-                        wv, wv2, st + I[I_SM1])
+        _integrate_into(F, I, mi, 2, h, wv, wv2, st + I[I_SM1])
     if nw4 > 0:
         a4 = crow + I[I_CA4]
         if F[a4 + nw4 - 1] != 0.0:
             for q in range(nw4):
                 F[wv + q] = F[a4 + q]
                 F[a4 + q] = 0.0
-            _integrate_into(F, I, mi, mb + I[I_OK4], nw4, nw4, F[mb + I[I_ONK4]],
-                            mb + I[I_OD4], h, wv, wv2, st + I[I_SM4])
+            _integrate_into(F, I, mi, 4, h, wv, wv2, st + I[I_SM4])
 
 
 @njit(cache=True)
@@ -336,12 +344,10 @@ def moments_direct(F, I, mi, y0, tau):
     st = I[I_FST] + mi * I[I_LST]
     wv, wv2 = I[I_FWV], I[I_FWV2]
     products(F, y0, n1, wv)
-    _integrate_into(F, I, mi, mb + I[I_OK2], nw, nw, F[mb + I[I_ONK2]], mb + I[I_OD2], tau,
-                    wv, wv2, st + I[I_SM1])
+    _integrate_into(F, I, mi, 2, tau, wv, wv2, st + I[I_SM1])
     if nw4 > 0:
         products4(F, y0, n1, wv)
-        _integrate_into(F, I, mi, mb + I[I_OK4], nw4, nw4, F[mb + I[I_ONK4]], mb + I[I_OD4],
-                        tau, wv, wv2, st + I[I_SM4])
+        _integrate_into(F, I, mi, 4, tau, wv, wv2, st + I[I_SM4])
 
 
 @njit(cache=True, inline="always")
@@ -384,7 +390,10 @@ def _point(F, I, mi, y0, tau, yb):
     """``F[yb:] = y(tau)`` in mode ``mi`` from ``y0`` and its products at ``FS3``."""
     n1 = I[I_N1]
     mb = I[I_FMF] + mi * I[I_LF]
-    expmv(F, mb + I[I_OM], n1, F[mb + I[I_ONM]], tau, y0, yb, I[I_FS0], I[I_FS1])
+    if stiff_eigen(F, I, mi, tau):
+        eig_apply(F, I, mi, y0, tau, yb, False)
+    else:
+        expmv(F, mb + I[I_OM], n1, F[mb + I[I_ONM]], tau, y0, yb, I[I_FS0], I[I_FS1])
     products(F, yb, n1, I[I_FS3])
 
 

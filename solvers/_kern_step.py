@@ -16,7 +16,9 @@ from numba import njit
 from ._kern_layout import (F_DT, F_RELX, I_CAE, I_CPE, I_CPH, I_FCF, I_FCMP, I_FMF, I_FPV,
                            I_FS0, I_FS1, I_FS2, I_FS3, I_FSG, I_FW1, I_FW2, I_FWV, I_FWV2,
                            I_FXS, I_FY0, I_ICI, I_LC, I_LCI, I_LF, I_M, I_N, I_N1, I_NB,
-                           I_NMODES, I_NS, I_NW, I_OAL, I_OG, I_OM, I_ONG, I_ONK, I_ONM, I_S)
+                           I_NMODES, I_NS, I_NW, I_OAL, I_OD2, I_OEIG, I_OG, I_OM, I_ONG, I_ONK,
+                           I_ONM, I_S)
+from ._kern_eig import eig_apply, eig_integral, stiff_eigen
 from ._kern_math import EXPMV_FALLBACK, copyv, expmv, expmv_int, expmv_mixed
 
 
@@ -76,6 +78,18 @@ def energy(F, I, mi, z0, tau, out, comp):
             for p in range(nw):
                 s += F[og + (nw + r) * nb + p] * F[wv2 + p]
             F[I[I_FW1] + r] = s / alpha
+    elif F[mb + I[I_OEIG]] == 1.0:
+        # beyond the Taylor range, in closed form: the products' integral in the mode's
+        # eigen coordinates (balanced), then the integrand rows
+        sc = mb + I[I_OD2]
+        for p in range(nw):
+            F[wv + p] /= F[sc + p]
+        eig_integral(F, I, mi, 2, wv, tau, wv2)
+        for r in range(m):
+            s = 0.0
+            for p in range(nw):
+                s += F[og + (nw + r) * nb + p] * F[wv2 + p] * F[sc + p]
+            F[I[I_FW1] + r] = s / alpha
     else:
         for r in range(m):
             F[wv + nw + r] = 0.0
@@ -97,8 +111,19 @@ def advance(F, I, mi, tau, x, z):
     n, n1, cm = I[I_N], I[I_N1], I[I_FCMP]
     s0, s1 = I[I_FS0], I[I_FS1]
     mb = I[I_FMF] + mi * I[I_LF]
-    expmv_mixed(F, mb + I[I_OM], n1, F[mb + I[I_ONM]], tau, I[I_FY0], s1, I[I_FW1], I[I_FW2],
-                s0)
+    y0 = I[I_FY0]
+    if stiff_eigen(F, I, mi, tau):
+        # closed form: increments, and the value itself for a row that decays (as the
+        # Pade fallback's increment form does)
+        eig_apply(F, I, mi, y0, tau, s1, True)
+        for i in range(n):
+            keep = abs(F[y0 + i] + F[s1 + i]) >= 0.5 * abs(F[y0 + i])
+            F[s0 + i] = 1.0 if keep else 0.0
+            if not keep:
+                F[s1 + i] += F[y0 + i]
+    else:
+        expmv_mixed(F, mb + I[I_OM], n1, F[mb + I[I_ONM]], tau, y0, s1, I[I_FW1], I[I_FW2],
+                    s0)
     for i in range(n):
         if F[s0 + i] != 0.0:
             acc(F, cm, i, F[x + i], F[s1 + i], z + i)
@@ -218,7 +243,10 @@ def state_at(F, I, mi, z0, tau, out):
     y0, s1 = I[I_FY0], I[I_FS1]
     copyv(F, z0, y0, n)
     F[y0 + n] = 1.0
-    expmv(F, mb + I[I_OM], n1, F[mb + I[I_ONM]], tau, y0, s1, I[I_FS2], I[I_FS3])
+    if stiff_eigen(F, I, mi, tau):
+        eig_apply(F, I, mi, y0, tau, s1, False)
+    else:
+        expmv(F, mb + I[I_OM], n1, F[mb + I[I_ONM]], tau, y0, s1, I[I_FS2], I[I_FS3])
     copyv(F, s1, out, n)
     if I[I_M] > 0:
         energy(F, I, mi, z0, tau, out, False)

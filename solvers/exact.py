@@ -17,11 +17,13 @@ from ._affine_forms import augment, quadratic_generator
 from ._aot import kernel_run            # compiled run (AOT module, or numba's JIT)
 from ._common import EngineOutput, ModeCache, NotAffineError, switches_state, switches_text
 from .selection import REL_GUARD_TOL, REL_STATE_TOL, time_resolution
-from .statistics import balance_scales, generator, monomial_scales, track_rows
+from .statistics import (balance_scales, generator, lift, monomial_scales, monomials,
+                         track_rows)
 
 __all__ = ["run_exact"]
 
 NSUB_MIN = 4           # sub-steps per interval scanned for guard crossings
+_EIG_COND = 1e6        # largest condition of a lifted eigenbasis the closed-form path uses
 
 
 def _grow(a, size, axis=0):
@@ -31,6 +33,20 @@ def _grow(a, size, axis=0):
     out = np.zeros(shape, dtype=a.dtype)
     out[tuple(slice(0, k) for k in a.shape)] = a
     return out
+
+
+def _triangular(M):
+    """True when a permutation makes ``M`` triangular (no two states feed each other, even
+    through others): its eigenvalues are then its diagonal, exactly."""
+    P = M != 0.0
+    np.fill_diagonal(P, False)
+    left = np.ones(M.shape[0], dtype=bool)
+    while left.any():
+        free = left & ~(P[:, left].any(axis=1))     # rows fed only by removed states
+        if not free.any():
+            return False
+        left &= ~free
+    return True
 
 
 def _integrand_scale(G, nw):
@@ -130,20 +146,21 @@ class _Tables:
         row[L.onk] = np.abs(G[:nw, :nw]).sum(axis=0).max() if nw else 0.0
         row[L.ork] = float(np.count_nonzero(np.any(M != 0.0, axis=1)))   # >= rank(M)
         row[L.olam] = lam
-        if self.kt:
-            # the window integrals' generators, balanced (exact power-of-two scaling)
-            d = balance_scales(M)
-            d2 = monomial_scales(d, 2)
-            K2 = G[:nw, :nw] * d2[None, :] / d2[:, None]
-            row[L.ok2:L.ok2 + nw * nw] = K2.ravel()
-            row[L.onk2] = np.abs(K2).sum(axis=0).max()
-            row[L.od2:L.od2 + nw] = d2
-            if K4 is not None:
-                d4 = monomial_scales(d, 4)
-                K4b = K4 * d4[None, :] / d4[:, None]
-                row[L.ok4:L.ok4 + K4.size] = K4b.ravel()
-                row[L.onk4] = np.abs(K4b).sum(axis=0).max()
-                row[L.od4:L.od4 + d4.size] = d4
+        # the products' generators, balanced (an exact power-of-two scaling of the state)
+        d = balance_scales(M)
+        d2 = monomial_scales(d, 2)
+        K2 = G[:nw, :nw] * d2[None, :] / d2[:, None]
+        row[L.ok2:L.ok2 + nw * nw] = K2.ravel()
+        row[L.onk2] = np.abs(K2).sum(axis=0).max()
+        row[L.od2:L.od2 + nw] = d2
+        d4 = None
+        if K4 is not None:
+            d4 = monomial_scales(d, 4)
+            K4b = K4 * d4[None, :] / d4[:, None]
+            row[L.ok4:L.ok4 + K4.size] = K4b.ravel()
+            row[L.onk4] = np.abs(K4b).sum(axis=0).max()
+            row[L.od4:L.od4 + d4.size] = d4
+        self._write_eigen(row, M, d, K4 is not None)
         ka = kq = 0
         if R is not None and R.shape[0]:
             # affine rows (no product of two states) are evaluated over y, the rest over w
@@ -176,6 +193,39 @@ class _Tables:
             mi[2:2 + 2 * ng:2] = [g.direction for g in guards]
             mi[3:3 + 2 * ng:2] = [g.switch for g in guards]
         L.CI(self.I)[i] = 0
+
+    def _write_eigen(self, row, M, d, degree4):
+        """The eigen-decomposition of the balanced ``M``, when real and well conditioned: a
+        stiff stretch (``||M|| tau`` beyond the Taylor range) is then exact in closed form,
+        ``exp(M tau) = D V exp(lam tau) V^-1 D^-1``, and so are the integrals of its products
+        (``lift``) and so of its energies, in O(n^2) instead of a Pade exponential."""
+        L = self.lay
+        n1, nw = L.n1, L.nw
+        row[L.oeig] = 0.0
+        Mb = M * d[None, :] / d[:, None]
+        if not _triangular(Mb):
+            return            # coupled states: their slow eigenvalues only to eps ||M||
+        lam, V = np.linalg.eig(Mb)
+        if np.any(lam.imag != 0.0) or not np.array_equal(np.sort(lam.real), np.sort(np.diag(Mb))):
+            return
+        lam, V = lam.real, np.real(V)
+        if not np.all(np.isfinite(V)) or np.linalg.cond(V) > 1e8:
+            return                              # defective or nearly: the Pade path
+        W = np.linalg.inv(V)
+        # the lifted bases carry cond(V)^degree: keep their rounding below ~1e-10 relative
+        lifts = [(2, lift(V, 2), lift(W, 2))] + ([(4, lift(V, 4), lift(W, 4))] if degree4 else [])
+        if any(np.linalg.cond(T) > _EIG_COND for _, T, _ in lifts):
+            return
+        row[L.olv:L.olv + n1] = lam
+        row[L.oev:L.oev + n1 * n1] = (d[:, None] * V).ravel()
+        row[L.oew:L.oew + n1 * n1] = (W / d[None, :]).ravel()
+        for degree, T, Ti in lifts:
+            o, oi, om, k = ((L.oe2, L.oe2i, L.omu2, nw) if degree == 2 else
+                            (L.oe4, L.oe4i, L.omu4, L.nw4))
+            row[o:o + k * k] = T.ravel()
+            row[oi:oi + k * k] = Ti.ravel()
+            row[om:om + k] = [sum(lam[list(q)]) for q in monomials(n1, degree)]
+        row[L.oeig] = 1.0
 
     def _write_reset(self, i, old, new, res):
         N = self.N

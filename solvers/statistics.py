@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["monomials", "generator", "balance_scales", "monomial_scales",
+__all__ = ["monomials", "generator", "lift", "balance_scales", "monomial_scales",
            "square_coefficients", "track_rows", "WindowStats", "window_statistics", "MAX_NW4"]
 
 MAX_NW4 = 126          # degree-4 products kept exactly (n <= 5 states); beyond, no exact RMS
@@ -64,6 +64,39 @@ def generator(M, degree: int) -> np.ndarray:
     K = np.zeros(size * size)
     np.add.at(K, rows * size + cols, M[ii, jj])
     return K.reshape(size, size)
+
+
+@functools.lru_cache(maxsize=None)
+def _lift_pattern(n1: int, degree: int):
+    basis = monomials(n1, degree)
+    index = {mono: k for k, mono in enumerate(basis)}
+    rows, cols, ii, jj = [], [], [], []
+    for r, mono in enumerate(basis):
+        for J in itertools.product(range(n1), repeat=degree):
+            rows.append(r)
+            cols.append(index[tuple(sorted(J))])
+            ii.append(mono)
+            jj.append(J)
+    return (len(basis), np.array(rows, dtype=np.intp), np.array(cols, dtype=np.intp),
+            np.array(ii, dtype=np.intp), np.array(jj, dtype=np.intp))
+
+
+def lift(A, degree: int) -> np.ndarray:
+    """``L`` with ``w(A y) = L w(y)`` for the monomials ``w`` of ``degree`` of ``y``.
+
+    Examples
+    --------
+    >>> A = np.array([[2.0, 0.0], [1.0, 1.0]])
+    >>> y = np.array([3.0, 5.0])
+    >>> w = lambda v: np.array([v[0] * v[0], v[0] * v[1], v[1] * v[1]])
+    >>> bool(np.allclose(lift(A, 2) @ w(y), w(A @ y)))
+    True
+    """
+    A = np.asarray(A, dtype=float)
+    size, rows, cols, ii, jj = _lift_pattern(A.shape[0], degree)
+    L = np.zeros(size * size)
+    np.add.at(L, rows * size + cols, np.prod(A[ii, jj], axis=1))
+    return L.reshape(size, size)
 
 
 def balance_scales(M, max_iter: int = 100) -> np.ndarray:

@@ -112,3 +112,68 @@ def test_dense_samples_of_badly_scaled_states(R):
         assert np.allclose(res.x[3:, k], E_cf, rtol=1e-13, atol=0), t
         assert res.x[2, k] == pytest.approx(x_cf[2], rel=1e-15)
         assert abs(res.x[1, k] - x_cf[1]) <= 1e-14 * x0[1]
+
+
+@pytest.mark.parametrize("R", [1e3, 1e5, 1e9])
+def test_samples_far_beyond_the_taylor_range(R):
+    """Samples up to ``|lambda| t ~ 1e8`` inside one stretch of the stiff mode: the
+    closed-form eigen path (not a Pade exponential of the products' generator) gives
+    the states and every energy integral to the closed form's accuracy."""
+    _, _, quad, stored = leak_charge_mode(R)
+    m = quad[0].shape[0]
+    x0 = np.array([W0, 2e-3, 50.0])
+    lam = 2 * R / COIL["L"]
+    te = np.sort(np.concatenate([np.geomspace(10.0 / lam, 1e8 / lam, 12), [2e-3]]))
+    res = simulate_hybrid(_one_mode_system(R), (0.0, te[-1]), np.concatenate([x0, np.zeros(m)]),
+                          engine="exact", t_eval=te)
+    assert res.success, res.message
+    for k, t in enumerate(te):
+        x_cf, E_cf = closed_form(R, x0, t)
+        assert np.allclose(res.x[3:, k], E_cf, rtol=1e-12, atol=0), t
+        assert res.x[2, k] == pytest.approx(x_cf[2], rel=1e-14)
+        assert abs(res.x[1, k] - x_cf[1]) <= 1e-14 * x0[1]
+        E, x1 = res.x[3:, k], res.x[:3, k]     # balance on the scale of the stored energy
+        assert abs(E[0] - E[1:].sum() - (stored(x1) - stored(x0))) < 1e-13 * stored(x0)
+
+
+def _decay_mode(R):
+    """The leak-charge mode with the charge held (no diode current): the coil flux decays
+    alone beside two constant states, a mode a permutation makes triangular (the engine's
+    closed-form eigen path: eigenvalues exact)."""
+    A, b, quad, _ = leak_charge_mode(R)
+    A, b = A.copy(), b.copy()
+    A[2, :], b[2], A[1, 2] = 0.0, 0.0, 0.0
+    return A, b, quad
+
+
+def _decay_closed_form(R, x0, t):
+    """``[x, E]``: the flux's own 1-state closed form, the other two held."""
+    A, b, quad = _decay_mode(R)
+    w, q = x0[0], x0[2]
+    z, iz, izz = affine_integrals(A[1:2, 1:2], b[1:2] + A[1, 0] * w, x0[1:2], t)
+    x = np.array([w, z[0], q])
+    ix = np.array([w * t, iz[0], q * t])
+    ixx = np.outer(ix, ix) / t          # the products of the two constants and their cross terms
+    ixx[1, 1] = izz[0, 0]
+    return x, energies(quad, ix, ixx, t)
+
+
+@pytest.mark.parametrize("R", [1e3, 1e7, 1e9])
+def test_triangular_stiff_mode_in_closed_form(R):
+    """Samples up to ``|lambda| t ~ 1e8`` in one stretch of a mode whose eigenvalues are
+    exact (the eigen path of states, energies and statistics): the closed form's accuracy."""
+    A, b, quad = _decay_mode(R)
+    mode = affine_mode((False,), A, b, [], quad)
+    m = quad[0].shape[0]
+    system = HybridSystem(n_states=3 + m, n_dynamic=3, controlled=[False], mode={(False,): mode})
+    x0 = np.array([W0, 2e-3, 50.0])
+    lam = -A[1, 1]
+    te = np.sort(np.concatenate([np.geomspace(10.0 / lam, 1e8 / lam, 12), [2e-3]]))
+    res = simulate_hybrid(system, (0.0, te[-1]), np.concatenate([x0, np.zeros(m)]),
+                          engine="exact", t_eval=te)
+    assert res.success, res.message
+    assert np.all(res.x[0] == W0) and np.all(res.x[2] == x0[2])
+    for k, t in enumerate(te):
+        x_cf, E_cf = _decay_closed_form(R, x0, t)
+        assert np.allclose(res.x[3:, k], E_cf, rtol=1e-13, atol=1e-15 * np.abs(E_cf).max()), t
+        assert abs(res.x[1, k] - x_cf[1]) <= 1e-15 * x0[1] + 1e-13 * abs(x_cf[1])
