@@ -85,6 +85,11 @@ def function_source(name: str, args, expr, cse: bool = False) -> str:
     flat: list = []
     shape = _flatten(expr, flat)
     flat = [e.xreplace(rename) for e in flat]
+    # every name in the code is an argument: nothing from a model file reaches it
+    stray = set().union(*(e.free_symbols for e in flat)) - set(rename.values()) if flat else set()
+    if stray:
+        raise ValueError(f"{name}: expression depends on {sorted(map(str, stray))}, which are "
+                         "not arguments")
     lines = []
     if cse and flat:
         reps, flat = sp.cse(flat, symbols=sp.numbered_symbols("_c"), list=True)

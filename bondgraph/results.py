@@ -118,7 +118,7 @@ class SimResult:
     # -- statistics over any window --------------------------------------------------
     def over(self, window=None) -> WindowSummary:
         """:class:`WindowSummary` of ``window`` (default the run's own); another window is
-        computed exactly by re-running from the last sample at or before its start."""
+        computed exactly by re-running from the last sample strictly before its start."""
         if window is None or (self.window is not None and
                               tuple(map(float, window)) == self.window):
             if self.window_summary is None:

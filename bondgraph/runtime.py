@@ -50,7 +50,7 @@ class ModeFunctions:
     """
 
     key: tuple
-    energy: Callable                 # (x, p) -> total stored energy
+    energy: Callable                 # (x, u, p) -> total stored energy
     rhs: Callable
     jac: Callable
     affine: Callable | None          # (u, p) -> (A, b)
@@ -214,7 +214,20 @@ class Runtime:
             raise ModelErrors(errors)
 
 
+# efforts (or flows) at which a law's inverse branch is re-checked, over twelve decades:
+# a law's range at the run's numbers may exclude some (then skipped), never all that fit
+INVERSE_PROBES = tuple(s * v for s in (1e-6, 1e-3, 1.0, 1e3) for v in (0.1, 0.37, -0.23))
+
+
 def _check_failure(kind, v) -> str | None:
+    if kind == "inverse":
+        # g(sol(y)) - y at the probes: NaN where y is outside the law's range (skipped)
+        y = np.asarray(INVERSE_PROBES)
+        if v.shape != y.shape:
+            return None                       # raised outright: not checkable here
+        ok = np.isfinite(v)
+        return None if np.all(np.abs(v[ok]) <= 1e-8 * np.abs(y[ok])) else \
+            "is not a real inverse"
     if not np.all(np.isfinite(v)):
         return "is not finite"
     if kind == "nonzero":
@@ -229,9 +242,7 @@ def _check_failure(kind, v) -> str | None:
         ratio = abs(np.linalg.det(M / np.where(norms > 0, norms, 1.0)[:, None])) \
             if np.all(norms > 0) else 0.0
         return None if ratio > 1e-13 else f"is singular (|det| / Hadamard bound {ratio:.1e})"
-    probes = np.array([0.1, 0.37, -0.23])
-    return None if np.all(np.abs(v) <= 1e-8 * (1 + np.abs(probes))) else \
-        "is not a real inverse"
+    return None
 
 
 def assemble_mode(key, funcs, meta, seconds, from_cache) -> ModeFunctions:

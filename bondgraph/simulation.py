@@ -217,7 +217,8 @@ class _Run:
             if not (t0 <= rec.t < t1 or (include_end and rec.t == t1)):
                 continue
             H = self.rt.mode(rec.new_key).energy
-            lost = float(H(rec.x_before[:self.n], self.p) - H(rec.x_after[:self.n], self.p))
+            u = self.rt.inputs(rec.t, self.p)
+            lost = float(H(rec.x_before[:self.n], u, self.p) - H(rec.x_after[:self.n], u, self.p))
             changed = [name for name, a, b in zip(self.rt.switch_names, rec.old_key,
                                                   rec.new_key) if a != b]
             label = "jump[" + ",".join(changed) + "]"

@@ -51,6 +51,7 @@ from .expr import parse_expression
 from .graph import build_graph, state_name
 from .model import ModelSpec
 from .numcode import function_source
+from .runtime import INVERSE_PROBES
 
 __all__ = ["SymbolicModel", "order_derived"]
 
@@ -253,8 +254,8 @@ class SymbolicModel:
         if all(constant(e) for e in list(A) + list(b)):
             fn("affine", (u, ps), [A, b])
             meta["affine"] = True
-            Qs = [sp.hessian(P, x) / 2 for P in powers]
-            Ls = [sp.Matrix([P]).jacobian(x).xreplace(zero) for P in powers]
+            Qs = [sp.hessian(P, x) / 2 for P in powers] if n else []
+            Ls = [sp.Matrix([P]).jacobian(x).xreplace(zero) for P in powers] if n else []
             cs = [P.xreplace(zero) for P in powers]
             if n and all(constant(e) for M in Qs + Ls for e in M) and \
                     all(constant(c) for c in cs):
@@ -278,7 +279,7 @@ class SymbolicModel:
         if meta["affine"]:
             meta["forms"] = self._forms(eq, names, x, constant, fn, u, ps)
         energy = sum((e for _, e, _ in eq.energy_functions.values()), sp.Integer(0))
-        fn("energy", (x, ps), energy.xreplace(slaved), cse=False)
+        fn("energy", (x, u, ps), energy.xreplace(slaved), cse=False)
         meta["checks"] = self._checks(eq, fn, constant, u, ps)
         return {name: function_source(name, *spec) for name, spec in funcs.items()}, meta
 
@@ -328,8 +329,7 @@ class SymbolicModel:
                 sol, g, var, y = c.expr
                 if not all(constant(e) for e in (sol.xreplace({y: 0}), g.xreplace({var: 0}))):
                     continue
-                probes = (0.1, 0.37, -0.23)
-                expr = [g.xreplace({var: sol.xreplace({y: v})}) - v for v in probes]
+                expr = [g.xreplace({var: sol.xreplace({y: v})}) - v for v in INVERSE_PROBES]
             else:
                 expr = c.expr
                 parts = list(expr) if isinstance(expr, sp.MatrixBase) else [expr]

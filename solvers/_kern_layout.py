@@ -177,7 +177,7 @@ F_SECTIONS = (
     ("FCMP", "compensation of the state sums (Kahan)", lambda d: d.N),
     ("FPC", "a guard's Taylor coefficients", lambda d: N_POLY),
     ("FPV", "Taylor vectors of y on a crossing's sub-step", lambda d: N_PVEC * d.n1),
-    ("FW4", "degree-4 products of y", lambda d: max(d.nw4, 1)),
+    ("FPR", "bulk statistics: a slot's propagator expm(M h)", lambda d: d.n1 * d.n1),
     ("FTDR", "tracked signals' rates at two sub-step points", lambda d: 2 * max(d.kt, 1)),
     ("FBC", "bulk statistics: a row's four coefficient vectors", lambda d: 4 * d.nw),
     ("FBV", "bulk statistics: a row's values and rates at the buffered starts and ends",

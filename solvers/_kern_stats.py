@@ -29,13 +29,13 @@ import math
 import numpy as np
 from numba import njit
 
-from ._kern_layout import (BCAP, I_CA1, I_CA4, I_CBN, I_CBULK, I_CBY, I_FBC, I_FBT, I_FBV, I_FMF,
-                           I_FYS, I_CPH, I_FS0, I_FS1, I_FS2, I_FS3, I_FST, I_FTDR,
-                           I_FW1, I_FW2, I_FWV, I_FWV2, I_FYBUF, I_GMAX, I_IMI,
-                           I_LF, I_LI, I_LST, I_N1, I_NEXPM, I_NW, I_NW4, I_OD2, I_OD4, I_OK2,
-                           I_OEIG, I_OK4, I_OLAM, I_OM, I_ONK2, I_ONK4, I_ONM, I_OOM, I_OTA, I_OTAD,
-                           I_OTD, I_OTR, I_SM1,
-                           I_SM4, I_SMAX, I_SMIN, I_STF, I_STMAX, I_STMIN)
+from ._kern_layout import (BCAP, I_CA1, I_CA4, I_CBN, I_CBULK, I_CBY, I_CPH, I_FBC, I_FBT,
+                           I_FBV, I_FMF, I_FPR, I_FS0, I_FS1, I_FS2, I_FS3, I_FST, I_FTDR,
+                           I_FW1, I_FW2, I_FWV, I_FWV2, I_FYBUF, I_FYS, I_GMAX, I_IMI, I_LF,
+                           I_LI, I_LST, I_N1, I_NEXPM, I_NW, I_NW4, I_OD2, I_OD4, I_OEIG,
+                           I_OK2, I_OK4, I_OLAM, I_OM, I_ONK2, I_ONK4, I_ONM, I_OOM, I_OTA,
+                           I_OTAD, I_OTD, I_OTR, I_SM1, I_SM4, I_SMAX, I_SMIN, I_STF, I_STMAX,
+                           I_STMIN)
 from ._kern_eig import eig_apply, eig_integral, stiff_eigen
 from ._kern_math import EXPMV_FALLBACK, expmv, expmv_int, rdot
 from ._kern_step import products
@@ -240,7 +240,7 @@ def process_buffer(F, I, mi, crow):
         smin, smax = st + I[I_SMIN], st + I[I_SMAX]
         tmin, tmax = st + I[I_STMIN], st + I[I_STMAX]
         h = F[crow]
-        P, Tm, C = I[I_FW1], I[I_FBT], I[I_FBC]
+        P, Tm, C = I[I_FPR], I[I_FBT], I[I_FBC]
         _propagator(F, I, crow, P)
         if kq:
             _vech_map(F, I, P, Tm)
@@ -284,9 +284,10 @@ def process_buffer(F, I, mi, crow):
                         _point(F, I, mi, ys, tm, I[I_FYBUF])
                         _extreme(F, smin, smax, tmin, tmax, r,
                                  _row_at(F, I, mi, r, ka, False), F[Tb + b] + tm)
-        st = I[I_FST] + mi * I[I_LST]
-        if F[st + I[I_STF]] != F[st + I[I_STF]] or F[Tb] < F[st + I[I_STF]]:
-            F[st + I[I_STF]] = F[Tb]
+    st = I[I_FST] + mi * I[I_LST]
+    t0 = F[crow + I[I_CBY]]                           # the earliest buffered start
+    if F[st + I[I_STF]] != F[st + I[I_STF]] or t0 < F[st + I[I_STF]]:
+        F[st + I[I_STF]] = t0
     F[crow + I[I_CBN]] = 0.0
 
 
@@ -315,7 +316,6 @@ def _integrate_into(F, I, mi, degree, tau, v, out, sm):
 def flush_slot(F, I, mi, crow):
     """Move a cache slot's window sums into its mode's window integrals (and clear them)."""
     nw, nw4 = I[I_NW], I[I_NW4]
-    mb = I[I_FMF] + mi * I[I_LF]
     st = I[I_FST] + mi * I[I_LST]
     h = F[crow]
     wv, wv2 = I[I_FWV], I[I_FWV2]
@@ -339,8 +339,7 @@ def flush_slot(F, I, mi, crow):
 def moments_direct(F, I, mi, y0, tau):
     """A stretch ``[0, tau]`` of mode ``mi`` from ``y0`` inside the window, not cached:
     add its integrals of the products to the mode's window integrals."""
-    n1, nw, nw4 = I[I_N1], I[I_NW], I[I_NW4]
-    mb = I[I_FMF] + mi * I[I_LF]
+    n1, nw4 = I[I_N1], I[I_NW4]
     st = I[I_FST] + mi * I[I_LST]
     wv, wv2 = I[I_FWV], I[I_FWV2]
     products(F, y0, n1, wv)
@@ -475,12 +474,12 @@ def track_stretch(F, I, mi, y0, y1, t, tau):
     ka = I[irow + 2 + 2 * I[I_GMAX]]
     kq = I[irow + 3 + 2 * I[I_GMAX]]
     kt = ka + kq
-    if kt == 0:
-        return
-    mb = I[I_FMF] + mi * I[I_LF]
     st = I[I_FST] + mi * I[I_LST]
     if F[st + I[I_STF]] != F[st + I[I_STF]]:
         F[st + I[I_STF]] = t
+    if kt == 0:
+        return
+    mb = I[I_FMF] + mi * I[I_LF]
     track_at(F, I, mi, y1, t + tau)
     smin, smax = st + I[I_SMIN], st + I[I_SMAX]
     tmin, tmax = st + I[I_STMIN], st + I[I_STMAX]

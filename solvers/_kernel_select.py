@@ -168,14 +168,16 @@ def select(F, I, old_key, forced, x, xc, two_phase, old_mi=-1):
     info, vis, bits = I[I_IINFO], I[I_IVIS], I[I_IBITS]
     auto_mask = I[I_AUTO]
     inv_all = 0
-    # the key selected the last time this mode met this event, if it is consistent now:
-    # the same answer as the search below whenever the consistent key is unique
+    # the key selected the last time this mode met this event, if it is consistent now and
+    # forced is not: the same answer as the search below whenever the consistent key is unique
     hint = memo_get(I, old_mi, forced)
     if hint >= 0 and hint != forced:
-        mi = lookup_mode(I, hint)
-        if mi >= 0 and violators(F, I, mi, x) == 0:
-            I[info] = hint
-            return SEL_OK
+        mf = lookup_mode(I, forced)           # the search takes forced first when consistent
+        if mf >= 0 and violators(F, I, mf, x) != 0:
+            mi = lookup_mode(I, hint)
+            if mi >= 0 and violators(F, I, mi, x) == 0:
+                I[info] = hint
+                return SEL_OK
     for phase in range(1, 3 if two_phase else 2):
         nv = 1
         I[vis] = forced

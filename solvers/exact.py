@@ -82,6 +82,8 @@ def _ordered(tracked, n1):
     R, which, scale, offset = tracked
     quad = _is_quadratic(R, n1)
     order = np.concatenate([np.flatnonzero(~quad), np.flatnonzero(quad)]).astype(np.int64)
+    if order.size == 0:                      # every signal constant in this mode
+        return R, which, scale, offset
     new = np.empty_like(order)
     new[order] = np.arange(order.size)
     which = np.where(which >= 0, new[np.maximum(which, 0)], -1)

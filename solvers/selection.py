@@ -194,9 +194,10 @@ def select_mode(get_mode, old, forced, auto_mask, t, x, n, *, reset=None,
     rel, atol, xnoise, dt : float, float, ndarray or None, float
         Guard noise: see :func:`violators`.
     memo : dict, optional
-        ``(old, forced) -> key`` selected at earlier events of the run. A remembered key
-        that is consistent now is taken without the search: the same answer whenever the
-        consistent key is unique (the kernel keeps the same memory).
+        ``(old, forced) -> key`` selected at earlier events of the run. When ``forced``
+        is not consistent, a remembered key that is consistent now is taken without the
+        search: the same answer whenever the consistent key is unique (the kernel keeps
+        the same kind of memory, four keys per mode).
 
     Returns
     -------
@@ -210,8 +211,9 @@ def select_mode(get_mode, old, forced, auto_mask, t, x, n, *, reset=None,
     x = np.asarray(x, dtype=float)
     hint = None if memo is None else memo.get((old, forced))
     if hint is not None and hint != forced and \
+            violators(get_mode(forced), t, x, n, rel, atol, xnoise, dt) != 0 and \
             violators(get_mode(hint), t, x, n, rel, atol, xnoise, dt) == 0:
-        return hint
+        return hint                 # (the search takes ``forced`` first when consistent)
     key, inv = _phase(get_mode, old, forced, auto_mask, t, x, n, lambda o, k: x, rel, atol,
                       xnoise, dt)
     if key is not None:

@@ -170,14 +170,35 @@ def square_coefficients(H, n1: int) -> np.ndarray:
     return (H[:, :, None] * H[:, None, :]).reshape(k, nw * nw) @ _square_map(n1)
 
 
+def affine_square_coefficients(H, n1: int):
+    """For the rows ``h`` of ``H`` (over ``vech(y y^T)``) that are affine in the state (no
+    product of two states): rows over ``vech(y y^T)`` of ``(h . w)^2``, so their mean
+    squares need no degree-4 products. Returns ``(C, affine)``, ``C`` NaN where not affine.
+
+    >>> C, ok = affine_square_coefficients([[0.0, 2.0, 1.0], [1.0, 0.0, 0.0]], 2)
+    >>> C.tolist(), ok.tolist()      # over [x^2, x, 1]: (2 x + 1)^2; x^2 is not affine
+    ([[4.0, 4.0, 1.0], [nan, nan, nan]], [True, False])
+    """
+    H = np.atleast_2d(np.asarray(H, dtype=float))
+    pairs = monomials(n1, 2)
+    lin = [k for k, (i, j) in enumerate(pairs) if j == n1 - 1]     # y_i * 1
+    affine = ~np.any(np.delete(H, lin, axis=1) != 0.0, axis=1)
+    h = H[:, lin]                                                   # rows over y
+    C = np.full(H.shape, np.nan)
+    for k, (i, j) in enumerate(pairs):
+        C[:, k] = h[:, i] * h[:, j] * (1.0 if i == j else 2.0)
+    C[~affine] = np.nan
+    return C, affine
+
+
 def track_rows(H):
     """Distinct directions of the rows of ``H`` (over ``vech(y y^T)``, constant last).
 
     Returns ``(R, which, scale, offset)``: ``R`` holds unit directions (max-norm 1, first
     nonzero entry positive, zero constant); signal ``k`` is
     ``scale[k] * (R[which[k]] . w) + offset[k]`` (``which[k] = -1``: constant in the mode).
-    Extremes of signals that differ only by a positive factor and an offset are tracked
-    once.
+    Extremes of signals that differ only by a positive factor and an offset (to a few ulps
+    in each coefficient) are tracked once.
     """
     H = np.atleast_2d(np.asarray(H, dtype=float))
     V, offset = H[:, :-1], H[:, -1].copy()
@@ -191,15 +212,18 @@ def track_rows(H):
     first = Vl[np.arange(live.size), np.argmax(Vl != 0.0, axis=1)]
     a = np.max(np.abs(Vl), axis=1) * np.sign(first)
     D = Vl / a[:, None]
-    keys = np.round(D, 12) + 0.0               # (+ 0.0: no negative zeros in the keys)
-    seen: dict = {}
-    pick = []
-    for r, row in enumerate(keys):
-        kb = row.tobytes()
-        if kb not in seen:
-            seen[kb] = len(pick)
-            pick.append(r)
-        which[live[r]] = seen[kb]
+    # rows that agree to a few ulps in every coefficient (zeros exactly): one direction,
+    # whatever the scale of the state a coefficient multiplies
+    pick: list = []
+    for r, row in enumerate(D):
+        if pick:
+            P = D[pick]
+            same = np.all(np.abs(P - row) <= 4 * np.finfo(float).eps * np.abs(row), axis=1)
+            if same.any():
+                which[live[r]] = int(np.argmax(same))
+                continue
+        which[live[r]] = len(pick)
+        pick.append(r)
     R = np.hstack([D[pick], np.zeros((len(pick), 1))])
     scale[live] = a
     return R, which, scale, offset
@@ -239,8 +263,9 @@ def window_statistics(t0, t1, per_mode, k) -> WindowStats:
     for md in per_mode:
         H = md["forms"]
         integral += H @ md["S1"]
-        if md["S4"] is None:
-            integral_sq[:] = np.nan
+        if md["S4"] is None:           # no degree-4 products: the affine signals' squares
+            C, _ = affine_square_coefficients(H, md["n1"])
+            integral_sq += C @ md["S1"]
         else:
             integral_sq += square_coefficients(H, md["n1"]) @ md["S4"]
         which, scale, offset = md["which"], md["scale"], md["offset"]

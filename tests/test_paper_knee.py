@@ -8,7 +8,6 @@ and Lagrange's equations) without importing bondgraph.
 import os
 from dataclasses import replace
 
-import numpy as np
 import pytest
 import sympy as sp
 

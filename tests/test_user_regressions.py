@@ -346,7 +346,7 @@ def test_6_window_starting_at_a_reset_books_the_jump():
 @pytest.mark.parametrize("samples", [2001, "events", 11])
 def test_6_window_starting_at_a_reset_books_the_jump_after_the_run(samples):
     """The same window asked for after the run (``ledger_over``: a re-run from the last
-    sample at or before t0) must give the same ledger, whatever the samples were."""
+    sample strictly before t0) must give the same ledger, whatever the samples were."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", JumpWarning)
         res = simulate(rl_opening(), 0.01, samples=samples)
