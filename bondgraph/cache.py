@@ -116,6 +116,18 @@ def _private(path: str) -> bool:
     return st.st_uid == uid and not st.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
 
 
+_WARNED: set = set()
+
+
+def _warn_untrusted(*dirs) -> None:
+    """Say once per folder that an existing cache folder is not private (so never used)."""
+    for d in dirs:
+        if os.path.isdir(d) and not _private(d) and d not in _WARNED:
+            _WARNED.add(d)
+            print(f"bondgraph: not using the cache in {d}: it is not private to this user "
+                  "(chmod 700 it, or remove it); deriving afresh", file=sys.stderr)
+
+
 class DiskCache:
     """Generated code of one model structure on disk.
 
@@ -135,7 +147,10 @@ class DiskCache:
         self.enabled = enabled and os.environ.get("BONDGRAPH_NO_CACHE") is None
 
     def _trusted(self, *paths) -> bool:
-        return all(_private(p) for p in (self.root, self.dir, *paths))
+        ok = all(_private(p) for p in (self.root, self.dir, *paths))
+        if not ok:
+            _warn_untrusted(self.root, self.dir)
+        return ok
 
     def _makedirs(self) -> None:
         os.makedirs(self.root, mode=0o700, exist_ok=True)

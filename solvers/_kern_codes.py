@@ -12,6 +12,7 @@ Examples
 # pending kinds / event kinds
 P_NONE, P_INIT, P_SCHED, P_GUARD = 0, 1, 2, 3
 KIND_SCHEDULE, KIND_GUARD = 0, 1
+EXPMV_FALLBACK = 8.0      # ||A|| t beyond which expmv leaves its Taylor series
 # return codes
 DONE, NEED_MODE, NEED_RESET, BUF_SAMPLES, BUF_EVENTS, BUF_RESETS = 0, 1, 2, 3, 4, 5
 ZENO, INCONSISTENT, MAX_EVENTS, NONFINITE = -1, -2, -3, -4

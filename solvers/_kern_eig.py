@@ -32,7 +32,7 @@ def stiff_eigen(F, I, mi, tau):
     """True when the stretch ``tau`` of mode ``mi`` is beyond the Taylor range and the mode
     has its eigen-decomposition."""
     mb = I[I_FMF] + mi * I[I_LF]
-    return F[mb + I[I_OEIG]] == 1.0 and F[mb + I[I_ONM]] * abs(tau) > EXPMV_FALLBACK
+    return F[mb + I[I_ONM]] * abs(tau) > EXPMV_FALLBACK and F[mb + I[I_OEIG]] == 1.0
 
 
 @njit(cache=True, inline="always")

@@ -107,6 +107,12 @@ MODE_ROW = (
     ("OK4", "generator of the degree-4 products, balanced", lambda d: d.nw4 * d.nw4),
     ("ONK4", "its 1-norm", lambda d: 1),
     ("OD4", "their balancing scales", lambda d: d.nw4),
+    ("OTA", "tracked signals affine in the state: rows over y", lambda d: d.kt * d.n1),
+    ("OTAD", "their rates in the mode: rows over y", lambda d: d.kt * d.n1),
+    ("OTR", "tracked quadratic signals: rows over vech(y y^T)", lambda d: d.kt * d.nw),
+    ("OTD", "their rates in the mode, rows over vech(y y^T)", lambda d: d.kt * d.nw),
+    ("OGD", "guards: [G0, G1, G2, |G0|, |G0||M|, moves, sum |c_i|] each",
+     lambda d: d.g * d.gs),
     ("OEIG", "1: the balanced M = V diag(lam) V^-1 with V real and well conditioned "
              "(stiff stretches are then exact in closed form)", lambda d: 1),
     ("OLV", "the eigenvalues lam (M's diagonal, exactly)", lambda d: d.n1),
@@ -118,12 +124,6 @@ MODE_ROW = (
     ("OE4", "lift(V, 4) (the degree-4 products)", lambda d: d.nw4 * d.nw4),
     ("OE4I", "lift(V^-1, 4)", lambda d: d.nw4 * d.nw4),
     ("OMU4", "their exponents", lambda d: d.nw4),
-    ("OTA", "tracked signals affine in the state: rows over y", lambda d: d.kt * d.n1),
-    ("OTAD", "their rates in the mode: rows over y", lambda d: d.kt * d.n1),
-    ("OTR", "tracked quadratic signals: rows over vech(y y^T)", lambda d: d.kt * d.nw),
-    ("OTD", "their rates in the mode, rows over vech(y y^T)", lambda d: d.kt * d.nw),
-    ("OGD", "guards: [G0, G1, G2, |G0|, |G0||M|, moves, sum |c_i|] each",
-     lambda d: d.g * d.gs),
 )
 # ---- fields of a cache row (floats) ----
 CACHE_ROW = (

@@ -32,7 +32,7 @@ from numba.extending import intrinsic
 
 from ._linalg import expm2_inc_nb
 
-EXPMV_FALLBACK = 8.0      # beyond: Pade (many Taylor steps add up rounding)
+from ._kern_codes import EXPMV_FALLBACK  # noqa: F401  (beyond: Pade; Taylor steps add rounding)
 TAYLOR_TOL = 1.1e-16
 THETA_STEP = 2.0
 _INV = tuple(1.0 / k if k else 0.0 for k in range(64))   # 1/k without divisions

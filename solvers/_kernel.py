@@ -346,6 +346,8 @@ def run(F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI):
                 copyv(F, xp, ys, n)
                 F[ys + n] = 1.0
                 track_stretch(F, I, mi, y0, ys, t, tau)
+            if stats and t_ev == F[F_WA]:          # a crossing exactly at the window start
+                snapshot(F, I, xp, N, mi, 1)
             if stats and t_ev >= F[F_WB]:
                 snapshot(F, I, xp, N, mi, 2)
             sw = I[irow + 3 + 2 * j]

@@ -47,8 +47,9 @@ def popcount(v):
 
 
 @njit(cache=True, inline="always")
-def violators(F, I, mi, x):
-    """Bit mask of the switches whose guards in mode ``mi`` are violated at ``F[x:]``.
+def violators(F, I, mi, x, first=False):
+    """Bit mask of the switches whose guards in mode ``mi`` are violated at ``F[x:]``
+    (``first``: stop at the first violated one; only zero or not is then meant).
 
     With ``s = dir * g``: violated when ``s > tol``, or ``|s| <= tol`` and
     ``ds/dt`` along the mode's flow exceeds its round-off tolerance. ``tol``
@@ -96,6 +97,8 @@ def violators(F, I, mi, x):
         tol = rel * ta + fl + dt * abs(sd)
         if s > tol or (s >= -tol and sd > rel * tol_d):
             mask |= 1 << I[irow + 3 + 2 * j]
+            if first:
+                return mask
     return mask
 
 
@@ -173,9 +176,9 @@ def select(F, I, old_key, forced, x, xc, two_phase, old_mi=-1):
     hint = memo_get(I, old_mi, forced)
     if hint >= 0 and hint != forced:
         mf = lookup_mode(I, forced)           # the search takes forced first when consistent
-        if mf >= 0 and violators(F, I, mf, x) != 0:
+        if mf >= 0 and violators(F, I, mf, x, True) != 0:
             mi = lookup_mode(I, hint)
-            if mi >= 0 and violators(F, I, mi, x) == 0:
+            if mi >= 0 and violators(F, I, mi, x, True) == 0:
                 I[info] = hint
                 return SEL_OK
     for phase in range(1, 3 if two_phase else 2):

@@ -98,6 +98,7 @@ class _Tables:
     """
 
     def __init__(self, n, m, gmax=2, nw4=0, kt=0):
+        self.max_stretch = np.inf        # the longest stretch of the run (run_exact sets it)
         self.n, self.m, self.N = n, m, n + m
         self.nw4, self.kt = nw4, kt
         self.rows, self.masks, self.resets, self.tracked = [], [], [], []
@@ -204,6 +205,9 @@ class _Tables:
         L = self.lay
         n1, nw = L.n1, L.nw
         row[L.oeig] = 0.0
+        norm = max(row[L.onm], row[L.onk], row[L.onk2], row[L.onk4] if degree4 else 0.0)
+        if norm * self.max_stretch <= K.EXPMV_FALLBACK:
+            return            # no stretch of this run leaves the Taylor range
         Mb = M * d[None, :] / d[:, None]
         if not _triangular(Mb):
             return            # coupled states: their slow eigenvalues only to eps ||M||
@@ -216,7 +220,9 @@ class _Tables:
         W = np.linalg.inv(V)
         # the lifted bases carry cond(V)^degree: keep their rounding below ~1e-10 relative
         lifts = [(2, lift(V, 2), lift(W, 2))] + ([(4, lift(V, 4), lift(W, 4))] if degree4 else [])
-        if any(np.linalg.cond(T) > _EIG_COND for _, T, _ in lifts):
+        # (||T||_1 ||T^-1||_1: the 1-norm condition number, without an SVD)
+        if any(np.abs(T).sum(axis=0).max() * np.abs(Ti).sum(axis=0).max() > _EIG_COND
+               for _, T, Ti in lifts):
             return
         row[L.olv:L.olv + n1] = lam
         row[L.oev:L.oev + n1 * n1] = (d[:, None] * V).ravel()
@@ -343,6 +349,10 @@ def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched
         nw4 = nw4 if nw4 <= MAX_NW4 else 0
     tabs = _Tables(n, m, gmax=bin(cache.auto_mask).count("1"),   # a guard per diode, usually
                    nw4=nw4, kt=n_signals if stats else 0)
+    # every stretch ends at a schedule edge, a window edge or max_step at the latest
+    cuts = np.concatenate([[t0, t1], sched_t[(sched_t > t0) & (sched_t < t1)],
+                           [w for w in (window or ()) if t0 < w < t1]])
+    tabs.max_stretch = min(float(np.max(np.diff(np.sort(cuts)))), float(max_step))
     use_t_eval = t_eval is not None
     te = np.ascontiguousarray(t_eval if use_t_eval else np.zeros(0), dtype=float)
     # events: the edges plus some located crossings (more: the buffers grow). Sized

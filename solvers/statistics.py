@@ -68,17 +68,15 @@ def generator(M, degree: int) -> np.ndarray:
 
 @functools.lru_cache(maxsize=None)
 def _lift_pattern(n1: int, degree: int):
+    """Flat target index and the ``degree`` flat factor indices of each term of ``lift``."""
     basis = monomials(n1, degree)
     index = {mono: k for k, mono in enumerate(basis)}
-    rows, cols, ii, jj = [], [], [], []
+    target, factors = [], []
     for r, mono in enumerate(basis):
         for J in itertools.product(range(n1), repeat=degree):
-            rows.append(r)
-            cols.append(index[tuple(sorted(J))])
-            ii.append(mono)
-            jj.append(J)
-    return (len(basis), np.array(rows, dtype=np.intp), np.array(cols, dtype=np.intp),
-            np.array(ii, dtype=np.intp), np.array(jj, dtype=np.intp))
+            target.append(r * len(basis) + index[tuple(sorted(J))])
+            factors.append([i * n1 + j for i, j in zip(mono, J)])
+    return len(basis), np.array(target, dtype=np.intp), np.array(factors, dtype=np.intp).T
 
 
 def lift(A, degree: int) -> np.ndarray:
@@ -92,11 +90,12 @@ def lift(A, degree: int) -> np.ndarray:
     >>> bool(np.allclose(lift(A, 2) @ w(y), w(A @ y)))
     True
     """
-    A = np.asarray(A, dtype=float)
-    size, rows, cols, ii, jj = _lift_pattern(A.shape[0], degree)
-    L = np.zeros(size * size)
-    np.add.at(L, rows * size + cols, np.prod(A[ii, jj], axis=1))
-    return L.reshape(size, size)
+    a = np.asarray(A, dtype=float).ravel()
+    size, target, factors = _lift_pattern(int(round(np.sqrt(a.size))), degree)
+    terms = a[factors[0]].copy()
+    for f in factors[1:]:
+        terms *= a[f]
+    return np.bincount(target, weights=terms, minlength=size * size).reshape(size, size)
 
 
 def balance_scales(M, max_iter: int = 100) -> np.ndarray:
@@ -212,18 +211,17 @@ def track_rows(H):
     first = Vl[np.arange(live.size), np.argmax(Vl != 0.0, axis=1)]
     a = np.max(np.abs(Vl), axis=1) * np.sign(first)
     D = Vl / a[:, None]
-    # rows that agree to a few ulps in every coefficient (zeros exactly): one direction,
-    # whatever the scale of the state a coefficient multiplies
-    pick: list = []
-    for r, row in enumerate(D):
-        if pick:
-            P = D[pick]
-            same = np.all(np.abs(P - row) <= 4 * np.finfo(float).eps * np.abs(row), axis=1)
-            if same.any():
-                which[live[r]] = int(np.argmax(same))
-                continue
-        which[live[r]] = len(pick)
-        pick.append(r)
+    # rows that agree to a few ulps in every coefficient (zeros exactly) are one direction,
+    # whatever the scale of the state a coefficient multiplies: candidates by rounding,
+    # each confirmed against its group's first row (a failure keeps its own row)
+    keys = np.round(D, 12) + 0.0               # (+ 0.0: no negative zeros in the keys)
+    seen: dict = {}
+    rep = np.empty(D.shape[0], dtype=np.int64)
+    for r, row in enumerate(keys):
+        rep[r] = seen.setdefault(row.tobytes(), r)
+    same = np.all(np.abs(D[rep] - D) <= 4 * np.finfo(float).eps * np.abs(D), axis=1)
+    pick, slot = np.unique(np.where(same, rep, np.arange(D.shape[0])), return_inverse=True)
+    which[live] = slot.ravel()
     R = np.hstack([D[pick], np.zeros((len(pick), 1))])
     scale[live] = a
     return R, which, scale, offset

@@ -201,3 +201,19 @@ def test_at_gives_both_sides_of_an_edge_exactly():
     a, b, i0, ii, tau, r, on = [p for p in pieces(0.004) if p[0] <= 0.0017 < p[1]][0]
     assert mid["L.f"] == pytest.approx(ii + (i0 - ii) * math.exp(-(0.0017 - a) / tau),
                                        rel=1e-13)
+
+
+@pytest.mark.parametrize("n1", [2, 4, 6])
+@pytest.mark.parametrize("degree", [2, 4])
+def test_lift_maps_monomials_of_a_linear_map(n1, degree):
+    """``lift(A, d) w(y) = w(A y)``, ``w`` the monomials of degree ``d`` written out here."""
+    import itertools
+
+    from solvers.statistics import lift
+    rng = np.random.default_rng(n1 * 10 + degree)
+    A, y = rng.normal(size=(n1, n1)), rng.normal(size=n1)
+
+    def w(v):
+        return np.array([np.prod(v[list(c)])
+                         for c in itertools.combinations_with_replacement(range(n1), degree)])
+    assert np.allclose(lift(A, degree) @ w(y), w(A @ y), rtol=1e-12, atol=1e-12)
