@@ -47,9 +47,10 @@ def popcount(v):
 
 
 @njit(cache=True, inline="always")
-def violators(F, I, mi, x, first=False):
+def violators(F, I, mi, x, first=False, only=-1):
     """Bit mask of the switches whose guards in mode ``mi`` are violated at ``F[x:]``
-    (``first``: stop at the first violated one; only zero or not is then meant).
+    (``first``: stop at the first violated one, only zero or not is then meant; ``only``:
+    the guards of these switches alone).
 
     With ``s = dir * g``: violated when ``s > tol``, or ``|s| <= tol`` and
     ``ds/dt`` along the mode's flow exceeds its round-off tolerance. ``tol``
@@ -71,6 +72,8 @@ def violators(F, I, mi, x, first=False):
         xmax = max(xmax, abs(F[x + i]))
     mask = 0
     for j in range(ng):
+        if not (only >> I[irow + 3 + 2 * j]) & 1:
+            continue
         b = row + j * gs
         d = float(I[irow + 2 + 2 * j])
         s = F[b + n]
@@ -175,8 +178,11 @@ def select(F, I, old_key, forced, x, xc, two_phase, old_mi=-1):
     # forced is not: the same answer as the search below whenever the consistent key is unique
     hint = memo_get(I, old_mi, forced)
     if hint >= 0 and hint != forced:
-        mf = lookup_mode(I, forced)           # the search takes forced first when consistent
-        if mf >= 0 and violators(F, I, mf, x, True) != 0:
+        # the search takes forced first when consistent: the guard of a switch the hint
+        # flips is the one forced violates, as a rule (checked first, then the others)
+        mf = lookup_mode(I, forced)
+        if mf >= 0 and (violators(F, I, mf, x, True, hint ^ forced) != 0 or
+                        violators(F, I, mf, x, True) != 0):
             mi = lookup_mode(I, hint)
             if mi >= 0 and violators(F, I, mi, x, True) == 0:
                 I[info] = hint
