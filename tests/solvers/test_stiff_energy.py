@@ -93,47 +93,42 @@ def test_stiff_engine_agrees_on_the_stiff_mode():
     assert abs(balance(res.x[3:, -1], stored, x0, res.x[:3, -1])) < 1e-7
 
 
+def _check_samples(R, x0, te, rtol_energy, rel_charge):
+    """Samples at ``te`` in one stretch of the leak-charge mode against the closed form:
+    energies, charge, flux (on its input scale) and the balance (on the stored energy's)."""
+    _, _, quad, stored = leak_charge_mode(R)
+    m = quad[0].shape[0]
+    res = simulate_hybrid(_one_mode_system(R), (0.0, te[-1]), np.concatenate([x0, np.zeros(m)]),
+                          engine="exact", t_eval=te)
+    assert res.success, res.message
+    for k, t in enumerate(te):
+        x_cf, E_cf = closed_form(R, x0, t)
+        E, x1 = res.x[3:, k], res.x[:3, k]
+        assert np.allclose(E, E_cf, rtol=rtol_energy, atol=0), t
+        assert x1[2] == pytest.approx(x_cf[2], rel=rel_charge)
+        assert abs(x1[1] - x_cf[1]) <= 1e-14 * x0[1]
+        assert abs(E[0] - E[1:].sum() - (stored(x1) - stored(x0))) < 1e-13 * stored(x0)
+
+
 @pytest.mark.parametrize("R", [1e2, 1e4])
 def test_dense_samples_of_badly_scaled_states(R):
     """Dense output (the Taylor series of expmv, not the cached exponentials) with a
     coil flux of 2e-3 beside a charge of 200: every sample's energies match the
     closed form. A normwise Taylor stopping test truncated the small components
     (1e-10 relative in the energies)."""
-    _, _, quad, _ = leak_charge_mode(R)
-    m = quad[0].shape[0]
-    x0 = np.array([W0, 2e-3, 200.0])
     lam = 2 * R / COIL["L"]                                  # the fast eigenvalue
     te = np.sort(np.random.default_rng(2).uniform(0.0, 12.0 / lam, 25))
-    res = simulate_hybrid(_one_mode_system(R), (0.0, te[-1]), np.concatenate([x0, np.zeros(m)]),
-                          engine="exact", t_eval=te)
-    assert res.success, res.message
-    for k, t in enumerate(te):
-        x_cf, E_cf = closed_form(R, x0, t)
-        assert np.allclose(res.x[3:, k], E_cf, rtol=1e-13, atol=0), t
-        assert res.x[2, k] == pytest.approx(x_cf[2], rel=1e-15)
-        assert abs(res.x[1, k] - x_cf[1]) <= 1e-14 * x0[1]
+    _check_samples(R, np.array([W0, 2e-3, 200.0]), te, 1e-13, 1e-15)
 
 
 @pytest.mark.parametrize("R", [1e3, 1e5, 1e9])
 def test_samples_far_beyond_the_taylor_range(R):
-    """Samples up to ``|lambda| t ~ 1e8`` inside one stretch of the stiff mode: the
-    closed-form eigen path (not a Pade exponential of the products' generator) gives
-    the states and every energy integral to the closed form's accuracy."""
-    _, _, quad, stored = leak_charge_mode(R)
-    m = quad[0].shape[0]
-    x0 = np.array([W0, 2e-3, 50.0])
+    """Samples up to ``|lambda| t ~ 1e8`` inside one stretch of the coupled stiff mode (the
+    flux and the charge feed each other: the Pade path, since its slow eigenvalue is known
+    to ``eps ||M||`` only; the eigen path lost 5e-9 here): the closed form's accuracy."""
     lam = 2 * R / COIL["L"]
     te = np.sort(np.concatenate([np.geomspace(10.0 / lam, 1e8 / lam, 12), [2e-3]]))
-    res = simulate_hybrid(_one_mode_system(R), (0.0, te[-1]), np.concatenate([x0, np.zeros(m)]),
-                          engine="exact", t_eval=te)
-    assert res.success, res.message
-    for k, t in enumerate(te):
-        x_cf, E_cf = closed_form(R, x0, t)
-        assert np.allclose(res.x[3:, k], E_cf, rtol=1e-12, atol=0), t
-        assert res.x[2, k] == pytest.approx(x_cf[2], rel=1e-14)
-        assert abs(res.x[1, k] - x_cf[1]) <= 1e-14 * x0[1]
-        E, x1 = res.x[3:, k], res.x[:3, k]     # balance on the scale of the stored energy
-        assert abs(E[0] - E[1:].sum() - (stored(x1) - stored(x0))) < 1e-13 * stored(x0)
+    _check_samples(R, np.array([W0, 2e-3, 50.0]), te, 1e-12, 1e-14)
 
 
 def _decay_mode(R):
