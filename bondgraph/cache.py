@@ -81,8 +81,9 @@ def _sympy_version() -> str:
     """sympy's version without importing sympy (nor importlib.metadata: 14 ms)."""
     spec = importlib.util.find_spec("sympy")
     try:
-        text = open(os.path.join(os.path.dirname(spec.origin), "release.py")).read()
-        return text.split('"')[1]
+        with open(os.path.join(os.path.dirname(spec.origin), "release.py"),
+                  encoding="utf-8") as fh:
+            return fh.read().split('"')[1]
     except (AttributeError, OSError, IndexError, TypeError):   # pragma: no cover
         return "?"
 

@@ -122,3 +122,14 @@ def test_check_switched_model_in_a_chosen_mode(capsys):
     assert "effort into" in out
     code, _, err = run(capsys, "check", model, "--mode", "Z=on")
     assert code == 2 and "--mode 'Z=on'" in err
+
+
+def test_simulate_prints_no_stray_warnings(tmp_path):
+    """A clean run says nothing on stderr, cold (empty cache) or warm. Old: an unclosed
+    file from reading sympy's version came out as ``bg simulate: warning: unclosed file``."""
+    env = dict(os.environ, BONDGRAPH_CACHE=str(tmp_path / "cache"))
+    for _ in ("cold", "warm"):
+        proc = subprocess.run([sys.executable, "-m", "bondgraph", "simulate", REDUCED,
+                               "--t-end", "0.01"], capture_output=True, text=True, env=env)
+        assert proc.returncode == 0, proc.stderr
+        assert proc.stderr == "", proc.stderr
