@@ -1,7 +1,9 @@
 """Stiff stretches in closed form: the eigen-decomposition of a mode (numba, packed ``F``/``I``).
 
-When the balanced ``M = D^-1 [[A, b], [0, 0]] D`` of a mode has real eigenvalues and a
-well-conditioned eigenbasis (``OEIG``, written by :mod:`solvers.exact`),
+When the balanced ``M = D^-1 [[A, b], [0, 0]] D`` of a mode is triangular after a
+permutation (its eigenvalues are then its diagonal, exactly: a coupled mode's slow eigenvalue
+would be known to ``eps ||M||`` only) and has a well-conditioned eigenbasis (``OEIG``,
+written by :mod:`solvers.exact`),
 
     exp(M tau) = D V exp(lam tau) V^-1 D^-1,
 

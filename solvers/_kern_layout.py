@@ -113,8 +113,8 @@ MODE_ROW = (
     ("OTD", "their rates in the mode, rows over vech(y y^T)", lambda d: d.kt * d.nw),
     ("OGD", "guards: [G0, G1, G2, |G0|, |G0||M|, moves, sum |c_i|] each",
      lambda d: d.g * d.gs),
-    ("OEIG", "1: the balanced M = V diag(lam) V^-1 with V real and well conditioned "
-             "(stiff stretches are then exact in closed form)", lambda d: 1),
+    ("OEIG", "1: the balanced M = V diag(lam) V^-1, M triangular after a permutation and V "
+             "well conditioned (stiff stretches are then exact in closed form)", lambda d: 1),
     ("OLV", "the eigenvalues lam (M's diagonal, exactly)", lambda d: d.n1),
     ("OEV", "D V: from the eigen coordinates to the state's", lambda d: d.n1 * d.n1),
     ("OEW", "V^-1 D^-1: from the state's coordinates to the eigen ones", lambda d: d.n1 * d.n1),

@@ -198,8 +198,9 @@ class _Tables:
         L.CI(self.I)[i] = 0
 
     def _write_eigen(self, row, M, d, degree4):
-        """The eigen-decomposition of the balanced ``M``, when real and well conditioned: a
-        stiff stretch (``||M|| tau`` beyond the Taylor range) is then exact in closed form,
+        """The eigen-decomposition of the balanced ``M`` when a permutation makes it
+        triangular (eigenvalues exact: its diagonal), for a run whose stretches can leave the
+        Taylor range, with well-conditioned bases: a stiff stretch is then in closed form,
         ``exp(M tau) = D V exp(lam tau) V^-1 D^-1``, and so are the integrals of its products
         (``lift``) and so of its energies, in O(n^2) instead of a Pade exponential."""
         L = self.lay
@@ -212,7 +213,8 @@ class _Tables:
         if not _triangular(Mb):
             return            # coupled states: their slow eigenvalues only to eps ||M||
         lam, V = np.linalg.eig(Mb)
-        if np.any(lam.imag != 0.0) or not np.array_equal(np.sort(lam.real), np.sort(np.diag(Mb))):
+        if np.any(lam.imag != 0.0) or \
+                not np.array_equal(np.sort(lam.real), np.sort(np.diag(Mb))):
             return
         lam, V = lam.real, np.real(V)
         if not np.all(np.isfinite(V)) or np.linalg.cond(V) > 1e8:
