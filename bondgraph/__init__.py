@@ -30,6 +30,8 @@ _WHERE = {
     "Model": "model", "ModelSpec": "model", "compile_model": "compiler",
     "Compiler": "compiler", "simulate": "simulation", "JumpWarning": "simulation",
     "SimResult": "results", "validate": "validate", "load": "yamlio", "loads": "yamlio",
+    "steady_state": "analysis", "SteadyState": "analysis", "AnalysisError": "analysis",
+    "regeneration": "regen", "Regeneration": "regen",
 }
 
 
@@ -47,4 +49,5 @@ __all__ = ["Model", "ModelSpec", "load", "loads", "build_graph", "BondGraph",
            "ModeEquations", "compile_model", "Compiler", "simulate", "SimResult", "JumpWarning",
            "validate", "BondGraphError", "ModelError",
            "ModelErrors", "ExpressionError", "CausalityConflict", "AlgebraicLoopError",
-           "DerivationError", "Source"]
+           "DerivationError", "Source", "steady_state", "SteadyState", "AnalysisError",
+           "regeneration", "Regeneration"]

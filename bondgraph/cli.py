@@ -1,4 +1,4 @@
-"""The ``bg`` command: check, equations, simulate.
+"""The ``bg`` command: check, equations, simulate, regen.
 
 Exit status: 0 on success, 2 on bad input (the message names file, line and
 element; no traceback), 1 on an internal error.
@@ -15,6 +15,8 @@ import json
 import os
 import sys
 import warnings
+
+import numpy as np
 
 from .errors import BondGraphError, ModelError
 
@@ -219,6 +221,62 @@ def _report(res, spec, out) -> None:
               "relative)\n")
 
 
+def _parse_grid(text, option):
+    a, b, n = (text.split(":") + ["", "", ""])[:3]
+    try:
+        lo, hi, k = float(a), float(b), int(n)
+    except ValueError:
+        k = 0
+    if k < 1 or not (lo <= hi) or (k == 1 and lo != hi) or (k > 1 and lo == hi):
+        raise ModelError(f"{option} {text!r}: expected START:STOP:COUNT with START < STOP "
+                         "and COUNT >= 2 (or START:START:1)")
+    return np.linspace(lo, hi, k)
+
+
+def cmd_regen(args, out) -> int:
+    from .compiler import compile_model
+    from .regen import regen_numbers
+    overrides = _parse_set(args.set)
+    angles = _parse_grid(args.angles, "--angles")
+    speeds = _parse_grid(args.speeds, "--speeds")
+    spec = _load(args.model, overrides)
+    values = compile_model(spec).values()
+    res = regen_numbers(spec, values, angles, speeds, port=args.port, drive=args.drive,
+                        angle=args.angle)
+    if args.json:
+        out.write(json.dumps(res) + "\n")
+        return 0
+    ex = {k: (v if not isinstance(v, str) or len(v) <= 160 else
+              f"(a closed form of {len(v)} characters: see --json)")
+          for k, v in res["expressions"].items()}
+    out.write(f"regeneration of '{spec.name}': port {res['port']} (electrical), drive "
+              f"{res['drive']} (mechanical), at constant speed omega\n")
+    out.write(f"  damping, leads open:    b_open  = {ex['damping_open']}\n"
+              f"  damping, leads shorted: b_short = {ex['damping_short']}\n"
+              f"  open-lead effort: {ex['port_open_effort']}\n"
+              f"  quasi-static efficiency: eta(gamma) = {ex['efficiency_gamma']}\n")
+    if res["angle"]:
+        out.write(f"  over {res['angle']} in [{res['angles'][0]:g}, {res['angles'][-1]:g}], "
+                  f"omega in [{res['speeds'][0]:g}, {res['speeds'][-1]:g}]: "
+                  f"b_open {min(res['damping_open']):.6g} to {max(res['damping_open']):.6g}, "
+                  f"b_short {min(res['damping_short']):.6g} to "
+                  f"{max(res['damping_short']):.6g}\n")
+    lo, hi = res["torque_range"]
+    out.write(f"  torque at constant speed over the grid: {lo:.6g} to {hi:.6g}\n")
+    if "max_damping" in res:
+        m = res["max_damping"]
+        out.write(f"  maximum damping at {res['angle']} = {m['angle']:.6g}: b_short "
+                  f"{m['damping_short']:.6g}, b_open {m['damping_open']:.6g}\n")
+    e = res["efficiency"]
+    at = f" at {res['angle']} = {e['angle_value']:g}" if res["angle"] else ""
+    out.write(f"  efficiency peak{at}: eta* = {e['peak']['eta']:.6g} at gamma* = "
+              f"{e['peak']['gamma']:.6g}\n")
+    if "peak_over_angles" in e:
+        out.write(f"  eta* over the angles: {e['peak_over_angles'][0]:.6g} to "
+                  f"{e['peak_over_angles'][1]:.6g}\n")
+    return 0
+
+
 def _parser():
     ap = argparse.ArgumentParser(prog="bg", description="Bond-graph models: check, derive, "
                                  "simulate. (In bash/zsh `bg` is also a builtin: run "
@@ -252,13 +310,25 @@ def _parser():
                    help="stiff integrator")
     s.add_argument("--solver", choices=("auto", "exact", "stiff"), default="auto",
                    help="switched models: exact piecewise-affine or stiff engine")
+    r = sub.add_parser("regen", help="regeneration manifold, damping bounds and the "
+                       "quasi-static efficiency curve of a motor port")
+    r.add_argument("model")
+    r.add_argument("--set", action="append", metavar="NAME=VALUE")
+    r.add_argument("--port", help="the electrical source (default: the source on the "
+                   "gyrator's electrical side)")
+    r.add_argument("--drive", help="the mechanical effort source (default: the other source)")
+    r.add_argument("--angle", help="the parameter or state the grid runs over (default: the "
+                   "model's configuration state)")
+    r.add_argument("--angles", default="0:1.5:31", metavar="START:STOP:COUNT")
+    r.add_argument("--speeds", default="0:6:13", metavar="START:STOP:COUNT")
+    r.add_argument("--json", action="store_true", help="print every number as JSON")
     return ap
 
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     handler = {"check": cmd_check, "equations": cmd_equations,
-               "simulate": cmd_simulate}[args.command]
+               "simulate": cmd_simulate, "regen": cmd_regen}[args.command]
     try:
         return handler(args, sys.stdout)
     except BondGraphError as exc:
