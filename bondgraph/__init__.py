@@ -31,7 +31,8 @@ _WHERE = {
     "Compiler": "compiler", "simulate": "simulation", "JumpWarning": "simulation",
     "SimResult": "results", "validate": "validate", "load": "yamlio", "loads": "yamlio",
     "steady_state": "analysis", "SteadyState": "analysis", "AnalysisError": "analysis",
-    "regeneration": "regen", "Regeneration": "regen",
+    "regeneration": "regen", "Regeneration": "regen", "paper_form": "paperform",
+    "PaperForm": "paperform",
 }
 
 
@@ -50,4 +51,4 @@ __all__ = ["Model", "ModelSpec", "load", "loads", "build_graph", "BondGraph",
            "validate", "BondGraphError", "ModelError",
            "ModelErrors", "ExpressionError", "CausalityConflict", "AlgebraicLoopError",
            "DerivationError", "Source", "steady_state", "SteadyState", "AnalysisError",
-           "regeneration", "Regeneration"]
+           "regeneration", "Regeneration", "paper_form", "PaperForm"]

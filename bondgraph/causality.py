@@ -2,11 +2,14 @@
 
 Causality is recorded per bond as the element that *receives the effort*
 (the end carrying the causal stroke). Order: fixed causality (sources, and
-switched junctions that are off), preferred integral causality on storages,
-propagation through junctions and two-ports after every choice, then
-arbitrary choices on resistors, then on any bond still free. A storage that
-cannot get integral causality gets derivative causality; that is not an
-error. No symbols are involved: only the graph and enum labels.
+switched junctions that are off), preferred integral causality on storages
+(those marked ``state: true`` first), propagation through junctions and
+two-ports after every choice, then arbitrary choices on resistors, then on any
+bond still free. A storage that cannot get integral causality gets derivative
+causality; that is not an error, unless it is marked ``state: true`` and a
+source or another preferred storage is what prevents it
+(:func:`check_preferred_states`). No symbols are involved: only the graph and
+enum labels.
 
 Examples
 --------
@@ -30,10 +33,11 @@ from types import MappingProxyType
 from typing import Mapping
 
 from .elements import Role
-from .errors import CausalityConflict, DerivationError
+from .errors import CausalityConflict, DerivationError, ModelError
 from .graph import BondGraph
 
-__all__ = ["StorageCausality", "Causality", "assign_causality", "source_fixed_storages"]
+__all__ = ["StorageCausality", "Causality", "assign_causality", "check_preferred_states",
+           "source_fixed_storages"]
 
 
 class StorageCausality(Enum):
@@ -188,6 +192,9 @@ def assign_causality(bg: BondGraph, mode: Mapping[str, bool] | None = None) -> C
     CausalityConflict
         If sources (or off switches) impose contradictory causality, naming
         the elements involved.
+    ModelError
+        If a storage marked ``state: true`` cannot take integral causality
+        (:func:`check_preferred_states`).
     """
     mode = dict(mode or {})
     s = _Scap(bg, mode)
@@ -212,21 +219,25 @@ def assign_causality(bg: BondGraph, mode: Mapping[str, bool] | None = None) -> C
                 recv = e.name if e.type == "1" else s.other(b, e.name)
                 fixed(b, recv, f"switch '{e.switch}' off at '{e.name}'", e.name)
 
-    storage = {}
-    for e in spec.elements:
-        if bg.etype(e.name).role is not Role.STORAGE:
-            continue
+    storages = [e for e in spec.elements if bg.etype(e.name).role is Role.STORAGE]
+    preferred = [e for e in storages if e.state]
+    if preferred:
+        check_preferred_states(bg)
+    kind = {}
+    for e in preferred + [e for e in storages if not e.state]:   # preferred ones first
         (b, _), = bg.bonds_of(e.name)
         integral_recv = e.name if e.type == "I" else s.other(b, e.name)
         if s.eff[b] is None:
+            note = " (state: true)" if e.state else ""
             try:
-                s.attempt(b, integral_recv, f"integral causality on {e.type} '{e.name}'",
-                          e.name)
-            except _Conflict:
+                s.attempt(b, integral_recv, f"integral causality on {e.type} '{e.name}'"
+                          f"{note}", e.name)
+            except _Conflict:   # a preferred one only here when this mode's switches force it
                 deriv = s.other(b, e.name) if e.type == "I" else e.name
                 fixed(b, deriv, f"derivative causality on {e.type} '{e.name}'", e.name)
-        storage[e.name] = (StorageCausality.INTEGRAL if s.eff[b] == integral_recv
-                           else StorageCausality.DERIVATIVE)
+        kind[e.name] = (StorageCausality.INTEGRAL if s.eff[b] == integral_recv
+                        else StorageCausality.DERIVATIVE)
+    storage = {e.name: kind[e.name] for e in storages}
 
     for e in spec.elements:
         if bg.etype(e.name).role is Role.RESISTOR:
@@ -241,6 +252,73 @@ def assign_causality(bg: BondGraph, mode: Mapping[str, bool] | None = None) -> C
         raise DerivationError("causality could not be completed")
     return Causality(MappingProxyType(dict(s.eff)), MappingProxyType(storage),
                      MappingProxyType(dict(s.why)), MappingProxyType(mode))
+
+
+def check_preferred_states(bg: BondGraph) -> None:
+    """Check that every storage marked ``state: true`` can take integral causality.
+
+    Only the sources' fixed causality and the preferred storages themselves are
+    assigned (every switch on), each followed by its propagation, which makes only
+    forced choices. So a conflict means that no causal assignment honours the
+    preference: the storage is forced into derivative causality by a source, or it
+    is rigidly coupled to another preferred storage. A switch that is off in some
+    mode may still force a preferred storage into derivative causality there; that
+    mode then slaves it, as it would any storage.
+
+    Raises
+    ------
+    ModelError
+        Naming the storage (file, line, element) and what prevents it.
+
+    Examples
+    --------
+    >>> from bondgraph.model import Model
+    >>> from bondgraph.graph import build_graph
+    >>> m = Model("two"); m.parameters(J1=1.0, J2=2.0, k=3.0)
+    >>> _ = m.I("J1", "J1", state=True); _ = m.I("J2", "J2", state=True)
+    >>> _ = m.TF("k", "k"); _ = m.junction1("a"); _ = m.junction1("b")
+    >>> m.bonds("a -> J1", "a -> k", "k -> b", "b -> J2")
+    >>> import textwrap
+    >>> try:
+    ...     check_preferred_states(build_graph(m.spec()))
+    ... except ModelError as exc:
+    ...     print(textwrap.fill(str(exc), 80))
+    <dsl>: element 'J2': 'state: true' on I 'J2' cannot be honoured: it is rigidly
+    coupled to I 'J1', also marked 'state: true', and only one of them can carry the
+    state
+    """
+    s = _Scap(bg, {})
+    try:
+        for e in bg.spec.elements:
+            if bg.etype(e.name).role is Role.SOURCE:
+                (b, _), = bg.bonds_of(e.name)
+                recv = e.name if e.type == "Sf" else s.other(b, e.name)
+                s.attempt(b, recv, f"fixed by {e.type} '{e.name}'", e.name)
+    except _Conflict:
+        return          # the sources conflict: assign_causality reports that itself
+    for e in bg.spec.elements:
+        if not (e.state and bg.etype(e.name).role is Role.STORAGE):
+            continue
+        (b, _), = bg.bonds_of(e.name)
+        recv = e.name if e.type == "I" else s.other(b, e.name)
+        try:
+            s.attempt(b, recv, f"integral causality on {e.type} '{e.name}' (state: true)",
+                      e.name)
+        except _Conflict as exc:
+            others = [n for n in exc.elements if n != e.name and
+                      bg.etype(n).role in (Role.SOURCE, Role.STORAGE)]
+            who = bg.element(others[0]) if others else None
+            if who is not None and bg.etype(who.name).role is Role.STORAGE:
+                why = (f"it is rigidly coupled to {who.type} '{who.name}', also marked "
+                       "'state: true', and only one of them can carry the state")
+            elif who is not None:
+                what = "flow" if who.type == "Sf" else "effort"
+                why = (f"{who.type} '{who.name}' imposes its {what}, which forces it into "
+                       "derivative causality")
+            else:
+                why = f"it is forced into derivative causality ({exc})"  # pragma: no cover
+            raise ModelError(f"'state: true' on {e.type} '{e.name}' cannot be honoured: "
+                             f"{why}", source=e.source, element=e.name) from None
 
 
 def _either(s, fixed, bond, element, why):

@@ -119,26 +119,53 @@ def _equations_json(eq, p_values) -> dict:
     }
 
 
+def _paper_json(pf) -> dict | None:
+    """The paper form (:mod:`bondgraph.paperform`) as JSON: sympy strings and its text."""
+    if pf is None:
+        return None
+    return {
+        "variables": [{"name": str(v), "state": st.name, "element": el.name,
+                       "definition": str(x)} for v, st, el, x in pf.variables],
+        "inputs": {str(u): name for u, name in pf.inputs.items()},
+        "rows": [{"state": r.state, "lhs": [[str(c), str(v)] for c, v in r.lhs],
+                  "rhs": [[str(c), str(m)] for c, m in r.rhs]} for r in pf.rows],
+        "named": [{"name": n.name, "symbol": str(n.symbol), "args": [str(a) for a in n.args],
+                   "definition": str(n.definition), "kind": n.kind, "what": n.what}
+                  for n in pf.named],
+        "text": pf.text().splitlines(),
+    }
+
+
 def cmd_equations(args, out) -> int:
     import sympy as sp
 
     from .compiler import compile_model
+    from .paperform import paper_form
     overrides = _parse_set(args.set)
     spec = _load(args.model, overrides)
     compiled = compile_model(spec)
     eq = compiled.equations
     pv = compiled.values()
+    pf = paper_form(spec)
     if args.format == "json":
-        out.write(json.dumps(_equations_json(eq, pv), indent=2) + "\n")
+        doc = _equations_json(eq, pv)
+        doc["paper_form"] = _paper_json(pf)
+        out.write(json.dumps(doc, indent=2) + "\n")
         return 0
-    fmt = sp.latex if args.format == "latex" else str
-    dot = (lambda n: rf"\dot{{{sp.latex(sp.Symbol(n))}}}") if args.format == "latex" \
-        else (lambda n: f"d{n}/dt")
-    out.write(f"% model {eq.name}\n" if args.format == "latex" else f"model {eq.name}\n")
-    out.write(f"states: {', '.join(s.name for s in eq.states)}\n"
-              f"inputs: {', '.join(f'{i.symbol} = {fmt(i.value)}' for i in eq.inputs)}\n")
+    latex = args.format == "latex"
+    fmt = sp.latex if latex else str
+    dot = (lambda n: rf"\dot{{{sp.latex(sp.Symbol(n))}}}") if latex else (lambda n: f"d{n}/dt")
+    head = [f"model {eq.name}"]
+    if eq.mode:
+        head.append("mode: " + ", ".join(f"{k} {'on' if v else 'off'}" for k, v in eq.mode.items()))
+    head += [f"states: {', '.join(s.name for s in eq.states)}",
+             f"inputs: {', '.join(f'{i.symbol} = {i.value}' for i in eq.inputs)}"]
     if eq.derivative_storages:
-        out.write(f"eliminated (derivative causality): {', '.join(eq.derivative_storages)}\n")
+        head.append(f"eliminated (derivative causality): {', '.join(eq.derivative_storages)}")
+    out.write("".join(f"% {h}\n" if latex else f"{h}\n" for h in head))
+    if pf is not None:          # M(theta) dv/dt = F in named quantities
+        out.write(pf.text(latex=latex) + "\n")
+        return 0
     for s, r in zip(eq.states, eq.rhs):
         out.write(f"{dot(s.name)} = {fmt(r)}\n")
     return 0

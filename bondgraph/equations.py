@@ -165,8 +165,13 @@ class _Names:
         return parse_expression(text, names, source=el.source, element=el.name)
 
 
-def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -> ModeEquations:
+def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool],
+                moduli: Mapping[str, sp.Expr] | None = None) -> ModeEquations:
     """Derive the equations of one mode from a causal bond graph.
+
+    ``moduli`` optionally maps two-port names to sympy expressions that stand for their
+    parsed modulus (e.g. an undefined function ``k_theta(theta_k)``, so that printed
+    equations keep the modulus as one name, :mod:`bondgraph.paperform`); never text.
 
     Raises
     ------
@@ -267,7 +272,7 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool]) -
                 storages[el.name] = energy.xreplace({x: x_of_own})
         elif et.role is Role.TWO_PORT:
             (a, _), (c, _) = sorted(bonds, key=lambda kv: kv[1] != "in")
-            m = nm.parse(el.modulus, el)
+            m = moduli[el.name] if moduli and el.name in moduli else nm.parse(el.modulus, el)
             into = eff[a] == el.name
             if into:                       # this causality divides by the modulus
                 divisor(m, el, "its modulus")

@@ -260,6 +260,12 @@ def _check_names(spec: ModelSpec, elements: dict) -> list[ModelError]:
         if e.initial is not None and et.role is not Role.STORAGE:
             errors.append(ModelError("only C and I take 'initial'", source=e.source,
                                      element=e.name))
+        if not isinstance(e.state, bool):
+            errors.append(ModelError(f"'state' must be true or false, got {e.state!r}",
+                                     source=e.source, element=e.name))
+        elif e.state and et.role is not Role.STORAGE:
+            errors.append(ModelError("only C and I take 'state' (a preferred state), not "
+                                     f"a {e.type}", source=e.source, element=e.name))
         if e.switch is not None:
             if et.role is not Role.JUNCTION:
                 errors.append(ModelError("only 0- and 1-junctions can be switched",

@@ -55,6 +55,9 @@ class ElementSpec:
     initial: str | None = None
     switch: str | None = None
     source: Source = Source()
+    #: a storage that should carry the state when it is rigidly coupled to others
+    #: (see :func:`~bondgraph.causality.assign_causality`)
+    state: bool = False
 
 
 @dataclass(frozen=True)
@@ -209,7 +212,11 @@ class Model:
 
     # -- elements ----------------------------------------------------------
     def add(self, name: str, type: str, *, value=None, law=None, modulus=None,
-            initial=None, switch=None) -> str:
+            initial=None, switch=None, state=False) -> str:
+        """Add an element; ``state=True`` on a C or I prefers it as the state of the
+        storages it is rigidly coupled to."""
+        if not isinstance(state, bool):
+            raise ModelError(f"'state' must be True or False, got {state!r}", element=name)
         fields = {}
         for key, v in (("value", value), ("law", law), ("modulus", modulus),
                        ("initial", initial)):
@@ -218,7 +225,8 @@ class Model:
                 self._parameters[pname] = ParameterSpec(pname, float(v))
                 v = pname
             fields[key] = v
-        self._elements.append(ElementSpec(name, str(type), switch=switch, **fields))
+        self._elements.append(ElementSpec(name, str(type), switch=switch, state=state,
+                                          **fields))
         return name
 
     def Se(self, name, value, **kw): return self.add(name, "Se", value=value, **kw)

@@ -42,7 +42,8 @@ FORMAT_VERSION = 1
 _SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _TOP = {"bondgraph", "name", "description", "parameters", "signals", "elements",
         "bonds", "switches", "efficiency"}
-_ELEMENT_KEYS = {"type", "value", "law", "modulus", "initial", "switch", "description"}
+_ELEMENT_KEYS = {"type", "value", "law", "modulus", "initial", "switch", "description",
+                 "state"}
 _QUANTITY_KEYS = ("value", "law", "modulus", "initial")
 
 
@@ -110,6 +111,14 @@ class _Reader:
             return float(node.value.replace("_", ""))
         except ValueError:
             return node.value
+
+    def boolean(self, node, what, element=None):
+        """A YAML boolean (``true``/``false``); anything else is an error."""
+        if not (isinstance(node, yaml.ScalarNode) and node.tag.endswith(":bool")):
+            shown = node.value if isinstance(node, yaml.ScalarNode) else "a collection"
+            self.fail(f"{what} must be true or false, got '{shown}'", node, element)
+            return None
+        return yaml.constructor.SafeConstructor.bool_values[node.value.lower()]
 
     def model(self, root) -> ModelSpec:
         if root is None:
@@ -212,6 +221,10 @@ class _Reader:
                     fields[key] = self._quantity(params, name, key, fv)
                 elif key == "type" or key == "switch":
                     fields[key] = fv.value if isinstance(fv, yaml.ScalarNode) else None
+                elif key == "state":
+                    state = self.boolean(fv, "'state'", name)
+                    if state is not None:
+                        fields[key] = state
             if "type" not in fields or fields["type"] is None:
                 self.fail("missing 'type'", knode, name)
                 continue

@@ -27,8 +27,9 @@ def test_check_prints_causality_bond_by_bond(capsys):
     assert code == 0
     assert out.count("effort into") == 16            # one line per bond
     assert "fixed by Se 'V'" in out
-    assert "ml         I  derivative" in out and "Jk         I  derivative" in out
-    assert "state variables (3): p_Lm, p_Jm, theta_k" in out
+    assert "ml         I  derivative" in out and "Jm         I  derivative" in out
+    assert "integral causality on I 'Jk' (state: true)" in out
+    assert "state variables (3): p_Lm, p_Jk, theta_k" in out
 
 
 def test_equations_json_is_readable_by_sympy(capsys):
@@ -55,8 +56,9 @@ def test_equations_json_is_readable_by_sympy(capsys):
 def test_equations_text_and_latex(capsys, fmt):
     code, out, _ = run(capsys, "equations", FULL, "--format", fmt)
     assert code == 0
-    assert ("\\dot" in out) if fmt == "latex" else ("dp_Lm/dt = " in out)
-    assert "eliminated (derivative causality): ml, Jk" in out
+    # the paper form (tests/test_paper_form.py): i = p_Lm/Lm, the rows in named quantities
+    assert ("\\frac{di}{dt}" in out) if fmt == "latex" else ("Lm di/dt = " in out)
+    assert "eliminated (derivative causality): Jm, ml" in out
 
 
 def test_simulate_json_summary(capsys, tmp_path):

@@ -54,17 +54,20 @@ def full_in_paper_coordinates(full):
     rhs = dict(zip(x, full.rhs))
     i_expr = to_paper(full.observed["Lm.f"])
     w_expr = to_paper(full.observed["Jk.f"])
-    pL, pJ, th = (to_paper(x["p_Lm"]), to_paper(x["p_Jm"]), to_paper(x["theta_k"]))
+    pL, pJ, th = (to_paper(x["p_Lm"]), to_paper(x["p_Jk"]), to_paper(x["theta_k"]))
     back = {pL: sp.solve(sp.Eq(S.i, i_expr), pL)[0], pJ: sp.solve(sp.Eq(S.omega, w_expr), pJ)[0]}
     r = {k: to_paper(v) for k, v in rhs.items()}
     didt = sp.diff(i_expr, pL) * r["p_Lm"]
-    dwdt = sp.diff(w_expr, pJ) * r["p_Jm"] + sp.diff(w_expr, th) * r["theta_k"]
+    dwdt = sp.diff(w_expr, pJ) * r["p_Jk"] + sp.diff(w_expr, th) * r["theta_k"]
     return didt.xreplace(back), dwdt.xreplace(back)
 
 
 def test_full_model_has_two_storages_plus_angle(full):
-    assert [s.name for s in full.states] == ["p_Lm", "p_Jm", "theta_k"]
-    assert set(full.derivative_storages) == {"ml", "Jk"}
+    """'state: true' on Jk: the knee's momentum is the state, the rotor and the nut are
+    eliminated (derivative causality), as the paper writes eqs. 9-10 in i and omega."""
+    assert [s.name for s in full.states] == ["p_Lm", "p_Jk", "theta_k"]
+    assert set(full.derivative_storages) == {"Jm", "ml"}
+    assert zero(to_paper(full.observed["Jk.f"]) - to_paper(full.states[1].symbol) / S.Jk)
 
 
 def test_eq9_current_equation_from_full_model(full_in_paper_coordinates):

@@ -31,14 +31,15 @@ def _motor(m: Model) -> None:
 
 
 def knee_full() -> ModelSpec:
-    """Fig. 2: motor, ball screw, linkage MTF with k_theta(theta_k), knee."""
+    """Fig. 2: motor, ball screw, linkage MTF with k_theta(theta_k), knee. The knee's
+    inertia is the preferred state: p_Lm, p_Jk, theta_k."""
     m = Model("knee_full")
-    m.parameters(**TABLE_I, V=0.0, tau_ext=10.0, theta0=0.3, i0=0.0, omega_m0=0.0)
+    m.parameters(**TABLE_I, V=0.0, tau_ext=10.0, theta0=0.3, i0=0.0, omega0=0.0)
     m.signal("theta_k", integral_of="knee", initial="theta0")
     _motor(m)
     m.GY("kt", "kt")
     m.junction1("rotor")
-    m.I("Jm", value="Jm", initial="Jm*omega_m0")
+    m.I("Jm", value="Jm")
     m.R("bm", value="bm")
     m.TF("kl", "kl")
     m.junction1("nut")
@@ -46,7 +47,7 @@ def knee_full() -> ModelSpec:
     m.R("bl", value="bl")
     m.MTF("k_theta", K_THETA.format(a="alpha_o - theta_k"))
     m.junction1("knee")
-    m.I("Jk", value="Jk")
+    m.I("Jk", value="Jk", initial="Jk*omega0", state=True)   # the knee carries the state
     m.R("bk", value="bk")
     m.Se("tau_ext", value="tau_ext")
     m.bonds("coil -> kt", "kt -> rotor", "rotor -> Jm", "rotor -> bm", "rotor -> kl",
