@@ -32,7 +32,7 @@ from .equations import ModeEquations, sym
 from .errors import ModelError
 
 __all__ = ["SteadyState", "steady_state", "signal_expression", "time_derivative",
-           "AnalysisError"]
+           "AnalysisError", "run_damping", "realised_gamma"]
 
 
 class AnalysisError(ModelError):
@@ -212,3 +212,29 @@ def _solve(conditions, unknowns, model) -> dict:
         sol = {k: v.xreplace(more) for k, v in sol.items()}
         sol.update(more)
     return sol
+
+
+def run_damping(result, drive: str, window=None, ratio: float = 1.0) -> float:
+    """Damping a run realises at a drive source: ``ratio**2 * mean(e) / mean(f)`` over
+    ``window``, from the exact window means (the paper's Fig. 7 measure: mean force over
+    mean speed).
+
+    ``ratio`` is the modulus of a transformer between the drive and where the damping is
+    wanted: the ball nut's force is ``k_theta * tau`` and its speed ``omega / k_theta``, so
+    the nut's damping is ``k_theta**2`` times the knee's.
+    """
+    ws = result.over(window)
+    e, f = ws.mean.get(f"{drive}.e"), ws.mean.get(f"{drive}.f")
+    if e is None or f is None:
+        raise AnalysisError(f"no signals '{drive}.e', '{drive}.f' in the result",
+                            element=drive)
+    if f == 0.0:
+        raise AnalysisError(f"the mean flow at '{drive}' is zero over the window: no damping",
+                            element=drive)
+    return ratio**2 * e / f
+
+
+def realised_gamma(b: float, b_open: float, b_short: float) -> float:
+    """The normalised damping ``gamma = (b - b_open) / (b_short - b_open)`` (Fig. 9's axis):
+    0 at the leads-open bound, 1 at the shorted one."""
+    return (b - b_open) / (b_short - b_open)

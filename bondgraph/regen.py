@@ -252,40 +252,54 @@ def regen_numbers(spec, values, angles, speeds, port=None, drive=None, angle=Non
 
 
 def _numbers(spec, eqs, values, angles, speeds, port, drive, angle, n_gamma):
-    from scipy.optimize import minimize_scalar
     r = regeneration(eqs, port, drive, angle, spec=spec)
-    w, g, a = r.speed, r.gamma, r.angle
+    a = r.angle
     base = {k: v for k, v in values.items()
             if all(p.definition is None for p in eqs.parameters if p.name == k)}
     if a is not None:
         base.pop(a.name, None)
-    args = [a, w] if a is not None else [w]
+    out = {"model": spec.name, "port": r.port, "drive": r.drive,
+           "angle": a.name if a is not None else None}
+    out.update(_manifold(r, eqs, base, angles, speeds))
+    out["efficiency"] = _efficiency(r, eqs, base, _angle_value(eqs, a, values),
+                                    out["angles"], n_gamma)
+    out["expressions"] = {"damping_open": str(r.damping_open),
+                          "damping_short": str(r.damping_short),
+                          "port_open_effort": str(r.port_open_effort),
+                          "efficiency_gamma": str(r.efficiency_gamma),
+                          "gamma_peak": [str(x) for x in r.gamma_peak]}
+    return out
 
-    def fn(expr, *extra):
-        return numeric(eqs.expand_parameters(expr), [*args[:len(args) - 1], *extra]
-                       if extra else args, base)
+
+def _manifold(r, eqs, base, angles, speeds):
+    """Torques over angle x speed, the damping bounds over the angles, and the angle of
+    maximum shorted damping (bounded Brent on the derived ``b_short``, about the grid's
+    best point)."""
+    from scipy.optimize import minimize_scalar
+    a, w = r.angle, r.speed
+    cfg = [a] if a is not None else []
     angles = np.asarray(angles if a is not None else [np.nan], float)
     speeds = np.asarray(speeds, float)
     A, W = np.meshgrid(angles, speeds, indexing="ij")
     grid = (A, W) if a is not None else (W,)
-    t_open, t_short = fn(r.torque_open)(*grid), fn(r.torque_short)(*grid)
-    b_open = numeric(eqs.expand_parameters(r.damping_open), args[:-1], base)
-    b_short = numeric(eqs.expand_parameters(r.damping_short), args[:-1], base)
-    bo = np.array([b_open(x) if a is not None else b_open() for x in angles], float)
-    bs = np.array([b_short(x) if a is not None else b_short() for x in angles], float)
+
+    def fn(expr, args):
+        return numeric(eqs.expand_parameters(expr), args, base)
+    t_open, t_short = fn(r.torque_open, cfg + [w])(*grid), fn(r.torque_short, cfg + [w])(*grid)
+    b_open, b_short = fn(r.damping_open, cfg), fn(r.damping_short, cfg)
+    at = (lambda f, x: f(x)) if a is not None else (lambda f, x: f())
+    bo = np.array([at(b_open, x) for x in angles], float)
+    bs = np.array([at(b_short, x) for x in angles], float)
     for name, arr in (("torque (leads open)", t_open), ("torque (leads shorted)", t_short),
                       ("damping (leads open)", bo), ("damping (leads shorted)", bs)):
         bad = ~np.isfinite(arr)
         if bad.any():
-            where = f" at {a.name} = {A[bad][0] if arr.ndim == 2 else angles[bad][0]:g}" \
-                if a is not None else ""
+            where = "" if a is None else \
+                f" at {a.name} = {(A if arr.ndim == 2 else angles)[bad][0]:g}"
             raise AnalysisError(f"{name} is not finite{where}: the model is singular there")
-    out = {"model": spec.name, "port": r.port, "drive": r.drive,
-           "angle": a.name if a is not None else None,
-           "angles": angles.tolist() if a is not None else [],
-           "speeds": speeds.tolist(), "torque_open": t_open.tolist(),
-           "torque_short": t_short.tolist(), "damping_open": bo.tolist(),
-           "damping_short": bs.tolist(),
+    out = {"angles": angles.tolist() if a is not None else [], "speeds": speeds.tolist(),
+           "torque_open": t_open.tolist(), "torque_short": t_short.tolist(),
+           "damping_open": bo.tolist(), "damping_short": bs.tolist(),
            "torque_range": [float(min(t_open.min(), t_short.min())),
                             float(max(t_open.max(), t_short.max()))]}
     if a is not None and len(angles) > 1:
@@ -295,25 +309,40 @@ def _numbers(spec, eqs, values, angles, speeds, port, drive, angle, n_gamma):
                                options={"xatol": 1e-10})
         out["max_damping"] = {"angle": float(best.x), "damping_short": float(-best.fun),
                               "damping_open": float(b_open(best.x))}
-    at = _angle_value(eqs, a, values)
-    eta = numeric(eqs.expand_parameters(r.efficiency_gamma), [g] + ([a] if a is not None
-                                                                   else []), base)
-    curve = lambda x, th=at: eta(x, th) if a is not None else eta(x)  # noqa: E731
+    return out
+
+
+def _efficiency(r, eqs, base, at, angles, n_gamma):
+    """eta(gamma) at the model's angle, its peak (the closed-form stationary point when
+    there is one in (0, 1), else bounded Brent), and the peak's range over ``angles``."""
+    from scipy.optimize import minimize_scalar
+    a, g = r.angle, r.gamma
+    cfg = [a] if a is not None else []
+    eta = numeric(eqs.expand_parameters(r.efficiency_gamma), [g] + cfg, base)
+    roots = [numeric(eqs.expand_parameters(x), cfg, base) for x in r.gamma_peak]
+
+    def peak(th):
+        curve = (lambda x: eta(x, th)) if a is not None else eta
+        found = []
+        for root in roots:
+            v = complex(root(th) if a is not None else root())
+            if abs(v.imag) < 1e-12 and 0.0 < v.real < 1.0:
+                found.append(v.real)
+        if found:
+            x = max(found, key=curve)
+            return float(curve(x)), x
+        best = minimize_scalar(lambda x: -curve(x), bounds=(0.0, 1.0), method="bounded",
+                               options={"xatol": 1e-12})
+        return float(-best.fun), float(best.x)
     gammas = np.linspace(0.0, 1.0, n_gamma)
-    peak = minimize_scalar(lambda x: -curve(x), bounds=(0.0, 1.0), method="bounded",
-                           options={"xatol": 1e-12})
-    out["efficiency"] = {"angle_value": at, "gamma": gammas.tolist(),
-                         "eta": np.asarray(curve(gammas), float).tolist(),
-                         "peak": {"eta": float(-peak.fun), "gamma": float(peak.x)}}
+    e, x = peak(at)
+    out = {"angle_value": at, "gamma": gammas.tolist(),
+           "eta": np.asarray(eta(gammas, at) if a is not None else eta(gammas),
+                             float).tolist(),
+           "peak": {"eta": e, "gamma": x}}
     if a is not None:
-        peaks = [-minimize_scalar(lambda x, th=th: -curve(x, th), bounds=(0.0, 1.0),
-                                  method="bounded").fun for th in angles]
-        out["efficiency"]["peak_over_angles"] = [float(min(peaks)), float(max(peaks))]
-    out["expressions"] = {"damping_open": str(r.damping_open),
-                          "damping_short": str(r.damping_short),
-                          "port_open_effort": str(r.port_open_effort),
-                          "efficiency_gamma": str(r.efficiency_gamma),
-                          "gamma_peak": [str(x) for x in r.gamma_peak]}
+        peaks = [peak(th)[0] for th in angles]
+        out["peak_over_angles"] = [float(min(peaks)), float(max(peaks))]
     return out
 
 

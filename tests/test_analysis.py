@@ -158,7 +158,7 @@ def test_bg_regen_json_against_closed_forms(capsys):
     a, k2 = TABLE_I["Rm"] * p["beq"], p["keq"] ** 2
     g_star = (np.sqrt(a * (a + k2)) - a) / k2
     eta_star = g_star * (1 - g_star) * k2 / (a + g_star * k2)
-    assert res["efficiency"]["peak"]["gamma"] == pytest.approx(g_star, abs=1e-7)
+    assert res["efficiency"]["peak"]["gamma"] == pytest.approx(g_star, rel=1e-12)
     assert res["efficiency"]["peak"]["eta"] == pytest.approx(eta_star, rel=1e-12)
     # friction lumped in bm: eta* does not depend on the Jacobian (the paper's claim)
     lo, hi = res["efficiency"]["peak_over_angles"]

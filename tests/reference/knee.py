@@ -397,3 +397,22 @@ def efficiency_eq20_optimum(keq, Rm, beq):
     r = Rm * beq / keq**2
     g = np.sqrt(r * r + r) - r
     return g, efficiency_eq20(g, keq, Rm, beq)
+
+
+def max_damping_angle(p=None, lo=0.5, hi=1.2):
+    """The knee angle where ``btot`` peaks: bisection on a centred difference of the numpy
+    ``btot`` of :func:`reduced_parameters_numeric` (no sympy, no optimiser)."""
+    def slope(th):
+        return (reduced_parameters_numeric(th + 1e-6, p)["btot"]
+                - reduced_parameters_numeric(th - 1e-6, p)["btot"]) / 2e-6
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if slope(mid) > 0 else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def eq20_peak(r):
+    """``(eta*, gamma*)`` of eq. 20 with ``r = Rm beq / keq^2``, by hand:
+    d eta/d gamma = 0 gives ``r - 2 r g - g^2 = 0``, ``g* = sqrt(r (1 + r)) - r``."""
+    g = np.sqrt(r * (1.0 + r)) - r
+    return g * (1.0 - g) / (r + g), g
