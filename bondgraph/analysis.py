@@ -28,7 +28,7 @@ from typing import Mapping, Sequence
 
 import sympy as sp
 
-from .equations import ModeEquations, sym
+from .equations import ModeEquations, _expr, sym
 from .errors import ModelError
 
 __all__ = ["SteadyState", "steady_state", "signal_expression", "time_derivative",
@@ -43,7 +43,7 @@ def signal_expression(eqs: ModeEquations, name: str) -> sp.Expr:
     """The expression of signal ``name`` (an observed signal such as ``'Lm.f'``, a state,
     or an input by its source's name) in states, inputs and parameters."""
     if name in eqs.observed:
-        return sp.sympify(eqs.observed[name])
+        return _expr(eqs.observed[name])
     for s in eqs.states:
         if s.name == name:
             return s.symbol
@@ -57,7 +57,7 @@ def signal_expression(eqs: ModeEquations, name: str) -> sp.Expr:
 
 def time_derivative(eqs: ModeEquations, expr) -> sp.Expr:
     """``d expr/dt`` along the mode's flow, with the inputs held constant (chain rule)."""
-    expr = sp.sympify(expr)
+    expr = _expr(expr)
     return sp.Add(*[sp.diff(expr, x) * r for x, r in zip(eqs.x, eqs.rhs)
                     if expr.has(x)])
 
@@ -77,7 +77,11 @@ def _value(v):
         if not v.isidentifier():
             raise AnalysisError(f"given value {v!r}: expected a name or an expression")
         return sym(v)
-    return sp.sympify(v) if isinstance(v, (int, float)) else v
+    if isinstance(v, float):
+        return sp.Float(v)
+    if isinstance(v, (int, sp.Basic)) and not isinstance(v, bool):
+        return _expr(v)
+    raise AnalysisError(f"given value {v!r}: expected a number, a name or a sympy expression")
 
 
 @dataclass(frozen=True)
@@ -109,7 +113,7 @@ class SteadyState:
 
     def substitute(self, expr) -> sp.Expr:
         """``expr`` (in states and inputs) at the steady state."""
-        return sp.sympify(expr).xreplace(dict(self.solution))
+        return _expr(expr).xreplace(dict(self.solution))
 
     def power(self, element: str) -> sp.Expr:
         """Power of ``element``: delivered by a source, dissipated by an R, into a storage
@@ -145,8 +149,12 @@ def steady_state(eqs: ModeEquations, given: Mapping[str, object],
         the signals held at those values. A source's effort or flow (``'V.e'``) makes
         that input known; any other signal becomes a condition on the unknowns.
     constant : sequence of str, optional
-        Signals held at zero rate. Default: the co-energy variable of every storage state
-        (``'Lm.f'`` for an I, ``'C.e'`` for a C).
+        Signals held at zero rate. Default: the co-energy variable of every storage that
+        carries a state (``'Lm.f'`` for an I, ``'C.e'`` for a C). Which storage carries
+        the state of rigidly coupled ones (``state: true``) then matters where their ratio
+        depends on the configuration: on ``knee_full.yaml``, a constant rotor speed is not a
+        constant knee speed. Name the signals (``constant=["Lm.f", "tau_ext.f"]``) to say
+        which one is meant.
 
     Returns
     -------

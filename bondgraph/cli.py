@@ -248,15 +248,20 @@ def _report(res, spec, out) -> None:
               "relative)\n")
 
 
+MAX_GRID = 10001
+
+
 def _parse_grid(text, option):
-    a, b, n = (text.split(":") + ["", "", ""])[:3]
+    parts = text.split(":")
     try:
-        lo, hi, k = float(a), float(b), int(n)
-    except ValueError:
+        lo, hi, k = float(parts[0]), float(parts[1]), int(parts[2])
+    except (ValueError, IndexError):
         k = 0
-    if k < 1 or not (lo <= hi) or (k == 1 and lo != hi) or (k > 1 and lo == hi):
-        raise ModelError(f"{option} {text!r}: expected START:STOP:COUNT with START < STOP "
-                         "and COUNT >= 2 (or START:START:1)")
+    if len(parts) != 3 or not 1 <= k <= MAX_GRID or not (np.isfinite(lo) and np.isfinite(hi)) \
+            or not lo <= hi or (k == 1) != (lo == hi):
+        raise ModelError(f"{option} {text!r}: expected START:STOP:COUNT, finite, with "
+                         f"START < STOP and 2 <= COUNT <= {MAX_GRID} (or START:START:1; "
+                         f"a negative START as {option}=-6:6:13)")
     return np.linspace(lo, hi, k)
 
 
@@ -280,8 +285,9 @@ def cmd_regen(args, out) -> int:
               f"{res['drive']} (mechanical), at constant speed omega\n")
     out.write(f"  damping, leads open:    b_open  = {ex['damping_open']}\n"
               f"  damping, leads shorted: b_short = {ex['damping_short']}\n"
-              f"  open-lead effort: {ex['port_open_effort']}\n"
-              f"  quasi-static efficiency: eta(gamma) = {ex['efficiency_gamma']}\n")
+              f"  open-lead effort: {ex['port_open_effort']}\n")
+    if ex["efficiency_gamma"] is not None:
+        out.write(f"  quasi-static efficiency: eta(gamma) = {ex['efficiency_gamma']}\n")
     if res["angle"]:
         out.write(f"  over {res['angle']} in [{res['angles'][0]:g}, {res['angles'][-1]:g}], "
                   f"omega in [{res['speeds'][0]:g}, {res['speeds'][-1]:g}]: "
@@ -295,6 +301,10 @@ def cmd_regen(args, out) -> int:
         out.write(f"  maximum damping at {res['angle']} = {m['angle']:.6g}: b_short "
                   f"{m['damping_short']:.6g}, b_open {m['damping_open']:.6g}\n")
     e = res["efficiency"]
+    if e is None:
+        out.write("  no quasi-static efficiency: another source loads the drive at rest, so "
+                  "eta(gamma) depends on the speed\n")
+        return 0
     at = f" at {res['angle']} = {e['angle_value']:g}" if res["angle"] else ""
     out.write(f"  efficiency peak{at}: eta* = {e['peak']['eta']:.6g} at gamma* = "
               f"{e['peak']['gamma']:.6g}\n")
@@ -341,13 +351,16 @@ def _parser():
                        "quasi-static efficiency curve of a motor port")
     r.add_argument("model")
     r.add_argument("--set", action="append", metavar="NAME=VALUE")
-    r.add_argument("--port", help="the electrical source (default: the source on the "
-                   "gyrator's electrical side)")
-    r.add_argument("--drive", help="the mechanical effort source (default: the other source)")
+    r.add_argument("--port", help="the electrical source (default: the source whose value "
+                   "is a parameter in V or A)")
+    r.add_argument("--drive", help="the mechanical source (default: the other source, or the "
+                   "one whose value is not in V or A)")
     r.add_argument("--angle", help="the parameter or state the grid runs over (default: the "
                    "model's configuration state)")
-    r.add_argument("--angles", default="0:1.5:31", metavar="START:STOP:COUNT")
-    r.add_argument("--speeds", default="0:6:13", metavar="START:STOP:COUNT")
+    r.add_argument("--angles", default="0:1.5:31", metavar="START:STOP:COUNT",
+                   help="the angle grid (default 0:1.5:31; a negative start: --angles=-1:1:21)")
+    r.add_argument("--speeds", default="0:6:13", metavar="START:STOP:COUNT",
+                   help="the speed grid (default 0:6:13)")
     r.add_argument("--json", action="store_true", help="print every number as JSON")
     return ap
 

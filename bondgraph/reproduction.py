@@ -231,22 +231,28 @@ and at {v_lo:g} to {v_hi:g} V. Window means over [{w0:g}, {w1:g}] s of each run.
 
 ## What does not reproduce, and why
 
-Table I's coil resistance `Rm = {rm:g} ohm` does not reproduce three of the quoted numbers, and
-one value of `Rm` near 1.1 ohm reproduces all three: the electrical time constant ({tau:g} ms
-needs {rm_tau:.3g} ohm), the peak of Fig. 8 ({eta8:g} at gamma = {g8:g} needs {rm_fig8:.3g} ohm:
-eq. 20's peak depends only on `r = Rm beq/keq^2 = Rm bm/kt^2`,
-`eta* = (sqrt(1 + r) - sqrt(r))^2`, and {eta8:g} needs `r = {r8:.4f}`, which puts the peak at
-gamma = {g8_r:.3f}) and the top of Fig. 7 (about {f7max:.0e} kg/s at the nut needs {rm_fig7:.3g}
-ohm with ideal switches, less with the MOSFETs' resistance). We keep Table I and report the
-difference: a parameter is never tuned to hit a quoted number. With `Rm = {rm_fig8:.3g} ohm` the
+Table I's coil resistance `Rm = {rm:g} ohm` does not reproduce three of the quoted numbers, and a
+lower one near 1.1 ohm would bring all three close: the electrical time constant ({tau:g} ms needs
+{rm_tau:.3g} ohm), the peak of Fig. 8 ({eta8:g} at gamma = {g8:g} needs {rm_fig8:.3g} ohm: eq. 20's
+peak depends only on `r = Rm beq/keq^2 = Rm bm/kt^2`, `eta* = (sqrt(1 + r) - sqrt(r))^2`, and
+{eta8:g} needs `r = {r8:.4f}`, which puts the peak at gamma = {g8_r:.3f}) and the top of Fig. 7
+(about {f7max:.0e} kg/s at the nut needs {rm_fig7:.3g} ohm with ideal switches, {rm_fig7_on:.3g} ohm with
+the model's two MOSFETs of {r_on:g} ohm in series, a value the paper does not give). It is not
+a clean fit: with `Rm = {rm_fig8:.3g} ohm`, Fig. 5's shorted torque at 6 rad/s would peak at
+{fig5_then:.0f} N m, past the paper's {fig5_axis:.0f} N m axis (Table I gives {fig5_now:.0f} N m), and the
 motor's share of the shorted-leads damping, `keq^2/Rm`, would be {raise8:.0f} % larger everywhere.
+We keep Table I and report the differences: a parameter is never tuned to hit a quoted number.
 
-Fig. 9's measured {eta9:g} is not a property of the knee alone: the simulated efficiency of PWM
-braking depends on the capacitor's voltage against the back-EMF, which the paper does not give:
-{peaks}. With the capacitor far below the back-EMF the coil burns most of the energy even with
-the MOSFETs off; near `(1 - gamma*) keq omega` PWM braking comes within a few points of Fig. 8's
-theory. Every PWM run stays below eq. 20's curve: while the leads are shorted the coil current
-charges nothing (notebooks/4_efficiency.ipynb, from the energy ledger).
+Fig. 9's measured {eta9:g} is not a property of the knee alone. Averaged over a period, the
+half-bridge presents the coil with `(1 - d)(V_uc + 2 V_f)`: PWM braking is eq. 19 at that
+voltage (a boost converter). Each run's gamma is where that voltage puts it, and its
+efficiency sits a few points below eq. 20 there: the diodes' forward drop, the MOSFETs' and the
+diodes' resistance and the ripple's extra `Rm i^2` (notebooks/4_efficiency.ipynb, from the
+energy ledger). While the leads are shorted the current still heats the coil and builds its
+stored energy, which the next off-interval delivers to the capacitor. What PWM cannot do is
+raise the voltage above `V_uc + 2 V_f`: a capacitor far below the back-EMF confines the runs to
+high gamma, where eq. 20 itself is low. The simulated peak therefore depends on the capacitor
+voltage, which the paper does not give: {peaks}.
 
 """
 
@@ -275,5 +281,9 @@ def report(fig7=None, fig9=None) -> str:
         rm_fig8=rm["fig8"], r8=r8, g8_r=np.sqrt(r8) * (np.sqrt(1 + r8) - np.sqrt(r8)),
         f7max=PAPER["fig7_max"],
         rm_fig7=v7["keq"] ** 2 / (PAPER["fig7_max"] / k2 - v7["beq"]),
+        rm_fig7_on=v7["keq"] ** 2 / (PAPER["fig7_max"] / k2 - v7["beq"]) - 2 * v7["R_on"],
+        r_on=v7["R_on"], fig5_axis=PAPER["fig5_torque_axis"],
+        fig5_now=manifold()["torque_range"][1],
+        fig5_then=manifold(overrides={"Rm": rm["fig8"]})["torque_range"][1],
         raise8=100 * (vr["Rm"] / rm["fig8"] - 1), eta9=PAPER["fig9_eta"], peaks=peaks)
     return head + render(paper_constants() + simulated_rows(fig7, fig9))

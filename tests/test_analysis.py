@@ -76,7 +76,7 @@ def test_eq20_from_eq18_with_eq19(running):
 
 
 def test_regeneration_bounds_and_efficiency(reduced):
-    r = regeneration(reduced)
+    r = regeneration(reduced, port="V", drive="tau_ext")
     beq, keq, Rm, w = R["beq"], R["keq"], R["Rm"], R["omega"]
     assert (r.port, r.drive) == ("V", "tau_ext")
     assert zero(r.damping_open - beq)                       # eq. 11
@@ -213,3 +213,125 @@ def test_bg_regen_bad_input_exits_2_with_the_file(capsys, argv, needle):
     assert needle in out.err and "Traceback" not in out.err
     if "--set" not in argv and "--angles" not in argv and "--speeds" not in argv:
         assert argv[0] in out.err
+
+
+# ---- bg regen on models that are not the shipped ones (review findings) ----------------
+
+BASE = """bondgraph: 1
+name: m
+parameters: {{Rm: 1.6, Lm: 3.29e-4, keq: 10.0, Jeq: 0.7, beq: {beq}, V: 0.0, tau_ext: 10.0{extra}}}
+elements:
+  V:       {{type: {port}, value: V}}
+  coil:    {{type: "1"}}
+  Rm:      {{type: R, value: Rm}}
+  Lm:      {{type: I, value: Lm}}
+  keq:     {{type: GY, modulus: keq}}
+  knee:    {{type: "1"}}
+  Jeq:     {{type: I, value: Jeq}}
+  beq:     {{type: R, value: beq}}
+  tau_ext: {{type: Se, value: tau_ext}}{more}
+bonds: [V -> coil, coil -> Rm, coil -> Lm, {gy}, knee -> Jeq, knee -> beq, tau_ext -> knee{mb}]
+"""
+
+
+def _model(tmp_path, beq="2.0", extra="", port="Se", gy="coil -> keq, keq -> knee", more="",
+           mb=""):
+    path = tmp_path / "m.yaml"
+    path.write_text(BASE.format(beq=beq, extra=extra, port=port, gy=gy, more=more, mb=mb))
+    return str(path)
+
+
+def _json_regen(capsys, path, *argv):
+    code, out = _regen(capsys, path, "--port", "V", "--drive", "tau_ext", "--json", *argv)
+    assert code == 0, out.err
+    assert "NaN" not in out.out and "Infinity" not in out.out
+    return json.loads(out.out)
+
+
+def _base_peak(beq=2.0, Rm=1.6, keq=10.0):
+    return ref.eq20_peak(Rm * beq / keq**2)
+
+
+def test_bg_regen_without_units_asks_for_the_port_and_the_drive(capsys, tmp_path):
+    code, out = _regen(capsys, _model(tmp_path))
+    assert code == 2 and "name them (--port, --drive)" in out.err
+
+
+@pytest.mark.parametrize("gy", ["coil -> keq, keq -> knee", "knee -> keq, keq -> coil"])
+def test_bg_regen_does_not_depend_on_the_bond_directions(capsys, tmp_path, gy):
+    res = _json_regen(capsys, _model(tmp_path, gy=gy))
+    assert res["damping_open"] == pytest.approx([2.0], rel=1e-12)
+    assert res["damping_short"] == pytest.approx([2.0 + 100.0 / 1.6], rel=1e-12)
+    eta, g = _base_peak()
+    assert res["efficiency"]["peak"]["eta"] == pytest.approx(eta, rel=1e-12)
+    assert res["efficiency"]["peak"]["gamma"] == pytest.approx(g, rel=1e-12)
+
+
+def test_bg_regen_units_tell_the_port_from_the_drive(capsys):
+    """The shipped models give their sources' values in V and N m: no names needed, and
+    the answer does not depend on which source comes first."""
+    code, out = _regen(capsys, os.path.join(MODELS, "knee_reduced.yaml"), "--json")
+    assert code == 0
+    res = json.loads(out.out)
+    assert (res["port"], res["drive"]) == ("V", "tau_ext")
+
+
+@pytest.mark.parametrize("name", ["gamma", "omega"])
+def test_bg_regen_parameters_named_like_its_own_variables(capsys, tmp_path, name):
+    res = _json_regen(capsys, _model(tmp_path, beq=f"4*{name}", extra=f", {name}: 0.5"))
+    eta, g = _base_peak(beq=2.0)
+    assert res["efficiency"]["peak"]["eta"] == pytest.approx(eta, rel=1e-12)
+    assert res["damping_open"] == pytest.approx([2.0], rel=1e-12)
+
+
+def test_bg_regen_current_source_port(capsys, tmp_path):
+    """An Sf on the leads: open is zero current (its input), shorted zero voltage."""
+    res = _json_regen(capsys, _model(tmp_path, port="Sf"))
+    assert res["damping_open"] == pytest.approx([2.0], rel=1e-12)
+    assert res["damping_short"] == pytest.approx([2.0 + 100.0 / 1.6], rel=1e-12)
+    eta, g = _base_peak()
+    assert res["efficiency"]["peak"]["gamma"] == pytest.approx(g, rel=1e-12)
+
+
+def test_bg_regen_speed_source_drive(capsys, tmp_path):
+    """A dynamometer imposing the speed (an Sf drive), as pwm_braking.yaml's."""
+    path = _model(tmp_path)
+    with open(path) as fh:
+        text = fh.read().replace("tau_ext: {type: Se", "tau_ext: {type: Sf")
+    with open(path, "w") as fh:
+        fh.write(text)
+    res = _json_regen(capsys, path)
+    assert res["damping_open"] == pytest.approx([2.0], rel=1e-12)
+    assert res["damping_short"] == pytest.approx([2.0 + 100.0 / 1.6], rel=1e-12)
+    eta, g = _base_peak()
+    assert res["efficiency"]["peak"]["eta"] == pytest.approx(eta, rel=1e-12)
+
+
+def test_bg_regen_holds_a_third_source_at_its_value(capsys, tmp_path):
+    path = _model(tmp_path, extra=", g0: 5.0", more="\n  grav:    {type: Se, value: g0}",
+                  mb=", grav -> knee")
+    res = _json_regen(capsys, path, "--speeds", "0:6:4")
+    w = np.asarray(res["speeds"])
+    assert res["torque_open"][0] == pytest.approx((2.0 * w - 5.0).tolist(), rel=1e-12)
+    assert res["efficiency"] is None          # a constant load: no quasi-static limit
+    code, out = _regen(capsys, path, "--port", "V", "--drive", "tau_ext")
+    assert code == 0 and "no quasi-static efficiency" in out.out
+
+
+@pytest.mark.parametrize("setting, needle", [("Rm=0", "division by zero"),
+                                             ("theta_k=2.21", "not finite"),
+                                             ("Rm=-1", "negative"), ("bm=-1", "negative")])
+def test_bg_regen_singular_or_active_values_exit_2(capsys, setting, needle):
+    code, out = _regen(capsys, os.path.join(MODELS, "knee_reduced.yaml"), "--angle",
+                       "theta_k", "--set", setting, "--json")
+    assert code == 2 and needle in out.err and "Traceback" not in out.err
+    assert out.out == ""
+
+
+def test_bg_regen_error_names_the_elements_line_not_the_parameters(capsys):
+    path = os.path.join(MODELS, "knee_reduced.yaml")
+    lines = open(path).read().splitlines()
+    element = next(i for i, s in enumerate(lines, 1) if s.lstrip().startswith("Rm:")
+                   and "type: R" in s)
+    code, out = _regen(capsys, path, "--drive", "Rm")
+    assert code == 2 and f"knee_reduced.yaml:{element}: element 'Rm'" in out.err

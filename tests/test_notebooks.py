@@ -46,3 +46,5 @@ def test_notebook_runs_and_draws(path, tmp_path, monkeypatch, request):
         text = "".join(o.get("data", {}).get("text/markdown", "")    # but eq. 10 as printed
                        for c in nb.cells for o in c.get("outputs", []))
         assert text.count("| yes |") == 15 and text.count("| **no** |") == 1
+        mismatch = next(line for line in text.splitlines() if "| **no** |" in line)
+        assert mismatch.startswith("| 10: Jeq domega/dt, as the paper prints it")
