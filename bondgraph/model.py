@@ -4,8 +4,8 @@ A model is parameters, elements, bonds, signals and switches. Every field
 that holds a quantity is an *expression string* in the safe grammar of
 :mod:`bondgraph.expr`, so a model built in Python and one loaded from YAML
 go through exactly the same code. A bare number given for an element field
-becomes a parameter named ``"<element>.<field>"``, so every number in a model
-can be overridden.
+becomes a parameter named ``"<element>_<field>"`` (``R_value``), so every number in
+a model can be overridden.
 
 Examples
 --------
@@ -221,7 +221,11 @@ class Model:
         for key, v in (("value", value), ("law", law), ("modulus", modulus),
                        ("initial", initial)):
             if isinstance(v, numbers.Real) and not isinstance(v, bool):
-                pname = f"{name}.{key}"
+                pname = f"{name}_{key}"
+                if pname in self._parameters:
+                    raise ModelError(f"'{key}={v!r}' would become parameter '{pname}', which "
+                                     "the model already has; name the number as a parameter",
+                                     element=name)
                 self._parameters[pname] = ParameterSpec(pname, float(v))
                 v = pname
             fields[key] = v

@@ -192,7 +192,10 @@ class _Reader:
     def _quantity(self, params, owner, key, vnode):
         v = self.scalar(vnode, f"'{key}'", owner)
         if isinstance(v, float):
-            pname = f"{owner}.{key}"
+            pname = f"{owner}_{key}"
+            if pname in params:
+                self.fail(f"'{key}: {v:g}' would become parameter '{pname}', which the model "
+                          "already has; name the number as a parameter", vnode, owner)
             params[pname] = ParameterSpec(pname, v, self.src(vnode))
             return pname
         return v

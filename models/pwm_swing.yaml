@@ -37,7 +37,7 @@ parameters:
   V_uc0: {value: 12.0, unit: V}
   R_leak: {value: 1.0e7, unit: ohm}
   i0: {value: 0.0, unit: A}             # initial coil current
-  omega_m0: {value: 0.0, unit: rad/s}   # initial motor speed
+  omega0: {value: 0.0, unit: rad/s}     # initial knee speed
 switches:
   Q: {kind: pwm, frequency: f_pwm, duty: duty, phase: 0}
   DQ1: {kind: diode}
@@ -50,7 +50,7 @@ signals:
 elements:
   gravity: {type: Se, value: m_s*g*l_s*cos(theta_k)}   # modulated by the knee angle
   knee:    {type: "1"}
-  Jk:      {type: I, value: Jk}
+  Jk:      {type: I, value: Jk, initial: Jk*omega0, state: true}   # the knee's variables
   bk:      {type: R, value: bk}
   k_theta:   # power flows knee -> motor here, so the modulus is dx/dtheta_k = 1/k_theta
     type: MTF
@@ -60,7 +60,7 @@ elements:
   bl:      {type: R, value: bl}
   kl:      {type: TF, modulus: 1/kl}   # motor speed = nut speed / kl
   rotor:   {type: "1"}
-  Jm:      {type: I, value: Jm, initial: Jm*omega_m0}
+  Jm:      {type: I, value: Jm}
   bm:      {type: R, value: bm}
   kt:      {type: GY, modulus: kt}
   coil:    {type: "1"}
