@@ -32,7 +32,7 @@ from .equations import ModeEquations, _expr, sym
 from .errors import ModelError
 
 __all__ = ["SteadyState", "steady_state", "signal_expression", "time_derivative",
-           "AnalysisError", "run_damping", "realised_gamma"]
+           "AnalysisError", "coenergy_signals", "run_damping", "realised_gamma"]
 
 
 class AnalysisError(ModelError):
@@ -62,14 +62,10 @@ def time_derivative(eqs: ModeEquations, expr) -> sp.Expr:
                     if expr.has(x)])
 
 
-def _coenergy_signals(eqs: ModeEquations) -> list[str]:
-    out = []
-    for s in eqs.states:
-        if s.quantity == "p":
-            out.append(f"{s.element}.f")
-        elif s.quantity == "q":
-            out.append(f"{s.element}.e")
-    return out
+def coenergy_signals(eqs: ModeEquations) -> list[tuple[str, sp.Symbol]]:
+    """``(signal, state)`` for every storage state: an I's flow, a C's effort."""
+    return [(f"{s.element}.{'f' if s.quantity == 'p' else 'e'}", s.symbol)
+            for s in eqs.states if s.quantity in ("p", "q")]
 
 
 def _value(v):
@@ -167,7 +163,7 @@ def steady_state(eqs: ModeEquations, given: Mapping[str, object],
         more than one.
     """
     given = {k: _value(v) for k, v in given.items()}
-    constant = list(_coenergy_signals(eqs) if constant is None else constant)
+    constant = [c for c, _ in coenergy_signals(eqs)] if constant is None else list(constant)
     inputs = {u.symbol for u in eqs.inputs}
     known = {}
     conditions = []

@@ -37,7 +37,7 @@ from .errors import CausalityConflict, DerivationError, ModelError
 from .graph import BondGraph
 
 __all__ = ["StorageCausality", "Causality", "assign_causality", "check_preferred_states",
-           "source_fixed_storages"]
+           "check_initial", "source_fixed_storages"]
 
 
 class StorageCausality(Enum):
@@ -252,6 +252,18 @@ def assign_causality(bg: BondGraph, mode: Mapping[str, bool] | None = None) -> C
         raise DerivationError("causality could not be completed")
     return Causality(MappingProxyType(dict(s.eff)), MappingProxyType(storage),
                      MappingProxyType(dict(s.why)), MappingProxyType(mode))
+
+
+def check_initial(bg: BondGraph, el) -> None:
+    """A storage in derivative causality in a model without switches, rigidly coupled to
+    another storage (not slaved to a source: that case is a known jump at t = 0), never
+    carries a state, so an ``initial`` on it would be silently unused: an error naming it."""
+    if el.initial and not bg.spec.switches and el.name not in source_fixed_storages(bg):
+        raise ModelError(
+            f"'initial: {el.initial}' is never used: {el.type} '{el.name}' takes derivative "
+            "causality (it is rigidly coupled to a storage that carries the state); give "
+            f"the initial value on that storage, or mark '{el.name}' 'state: true'",
+            source=el.source, element=el.name)
 
 
 def check_preferred_states(bg: BondGraph) -> None:

@@ -68,12 +68,15 @@ def _load(path, overrides=None):
 
 
 def cmd_check(args, out) -> int:
-    from .causality import assign_causality
+    from .causality import StorageCausality, assign_causality, check_initial
     from .graph import build_graph
     spec = _load(args.model)
     bg = build_graph(spec)
     mode = _parse_mode(args.mode, spec)
     c = assign_causality(bg, mode)
+    for name, kind in c.storage.items():
+        if kind is StorageCausality.DERIVATIVE:
+            check_initial(bg, bg.element(name))
     out.write(f"model '{spec.name}' ({spec.file}): {len(spec.elements)} elements, "
               f"{len(spec.bonds)} bonds: valid\n")
     if spec.switches:

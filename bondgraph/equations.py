@@ -32,7 +32,7 @@ import networkx as nx
 import numpy as np
 import sympy as sp
 
-from .causality import Causality, StorageCausality, assign_causality
+from .causality import Causality, StorageCausality, assign_causality, check_initial
 from .elements import Role
 from .errors import AlgebraicLoopError, DerivationError
 from .expr import names_in, parse_assignment, parse_expression
@@ -263,6 +263,7 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool],
                 xdot[x] = conj if el.type == "I" else s * conj
                 storages[el.name] = energy
             else:
+                check_initial(bg, el)
                 x_of_own = _solve_state(law, x, own, el)
                 D = sp.Dummy(f"d{x.name}")
                 dsym[el.name] = D

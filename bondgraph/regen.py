@@ -34,7 +34,7 @@ import numpy as np
 import sympy as sp
 from sympy.functions.elementary.trigonometric import TrigonometricFunction
 
-from .analysis import AnalysisError, signal_expression, steady_state
+from .analysis import AnalysisError, coenergy_signals, signal_expression, steady_state
 from .equations import ModeEquations, _expr, sym
 from .errors import Source
 from .numcode import lambdify
@@ -150,7 +150,7 @@ def regeneration(eqs: ModeEquations, port: str | None = None, drive: str | None 
         raise AnalysisError("the port and the drive must be two different sources")
     w, gamma, V = _fresh(eqs, "omega"), _fresh(eqs, "gamma"), _fresh(eqs, "V")
     speed = signal_expression(eqs, f"{drive}.f")
-    constant = [f"{drive}.f"] + [c for c, s in _coenergies(eqs) if not speed.has(s)]
+    constant = [f"{drive}.f"] + [c for c, s in coenergy_signals(eqs) if not speed.has(s)]
     others = {f"{u.name}.{'e' if u.kind == 'Se' else 'f'}": u.value for u in eqs.inputs
               if u.name not in (port, drive)}
 
@@ -190,14 +190,6 @@ def _angle(eqs, angle, damping):
         raise _AngleError(f"angle '{angle}': the damping does not depend on it",
                           element=angle)
     return names[angle]
-
-
-def _coenergies(eqs):
-    out = []
-    for s in eqs.states:
-        if s.quantity in ("p", "q"):
-            out.append((f"{s.element}.{'f' if s.quantity == 'p' else 'e'}", s.symbol))
-    return out
 
 
 TIDY_OPS = 150          # simplify expressions up to this size (the reduced knee's are ~10)

@@ -29,10 +29,18 @@ def line_of(text, start):
     return next(k for k, x in enumerate(text.splitlines(), 1) if x.startswith(start))
 
 
+COUPLED = ("Jm", "ml", "Jk")
+
+
 def with_state(spec, **flags):
-    return replace(spec, elements=tuple(replace(e, state=flags.get(e.name, False))
-                                        if e.type in ("I", "C") else e
-                                        for e in spec.elements))
+    """``spec`` with ``state`` set from ``flags``; a coupled inertia that does not carry the
+    state loses its initial value (unused: an error), the knee starts at rest either way."""
+    def edit(e):
+        if e.type not in ("I", "C"):
+            return e
+        keep = e.initial if e.name not in COUPLED or flags.get(e.name) else None
+        return replace(e, state=flags.get(e.name, False), initial=keep)
+    return replace(spec, elements=tuple(edit(e) for e in spec.elements))
 
 
 def test_without_preference_scap_keeps_model_order():
@@ -150,3 +158,22 @@ def test_preferred_storage_forced_by_a_source(capsys, tmp_path):
     assert code == 2 and "Traceback" not in err
     assert f"{path}:{line_of(text, '  Jk:      {type')}: element 'Jk'" in err
     assert "Sf 'tau_ext' imposes its flow" in err
+
+
+def test_an_initial_value_on_a_slaved_storage_is_an_error_not_ignored(tmp_path, capsys):
+    """Without switches a storage in derivative causality never carries a state: an
+    'initial' on it would be silently dropped (pwm_swing.yaml's Jm had one)."""
+    from bondgraph.cli import main
+    src = os.path.join(MODELS, "knee_full.yaml")
+    text = open(src).read()
+    assert "  Jm:      {type: I, value: Jm}\n" in text
+    path = tmp_path / "k.yaml"
+    path.write_text(text.replace("  Jm:      {type: I, value: Jm}\n",
+                                 "  Jm:      {type: I, value: Jm, initial: Jm*100}\n"))
+    line = path.read_text().splitlines().index(
+        "  Jm:      {type: I, value: Jm, initial: Jm*100}") + 1
+    for cmd in ("check", "simulate", "equations"):
+        assert main([cmd, str(path)]) == 2
+        err = capsys.readouterr().err
+        assert f"k.yaml:{line}: element 'Jm'" in err and "never used" in err
+        assert "Traceback" not in err
