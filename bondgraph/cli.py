@@ -1,7 +1,9 @@
 """The ``bg`` command: check, equations, simulate, regen.
 
 Exit status: 0 on success, 2 on bad input (the message names file, line and
-element; no traceback), 1 on an internal error.
+element; no traceback), 1 on a failed run or an internal error, 130 on Ctrl-C (no
+traceback; outputs are written atomically, so none is left half-written). The same
+program is installed as ``bg`` and as ``bgsim`` (in bash and zsh ``bg`` is a builtin).
 
 Examples
 --------
@@ -319,8 +321,8 @@ def cmd_regen(args, out) -> int:
 
 def _parser():
     ap = argparse.ArgumentParser(prog="bg", description="Bond-graph models: check, derive, "
-                                 "simulate. (In bash/zsh `bg` is also a builtin: run "
-                                 "`env bg ...` or `python -m bondgraph ...`.)")
+                                 "simulate, regen. (In bash/zsh `bg` is also a builtin: run "
+                                 "`bgsim ...`, `env bg ...` or `python -m bondgraph ...`.)")
     sub = ap.add_subparsers(dest="command", required=True)
     c = sub.add_parser("check", help="validate, assign causality, list the states")
     c.add_argument("model")
@@ -374,6 +376,9 @@ def main(argv=None) -> int:
                "simulate": cmd_simulate, "regen": cmd_regen}[args.command]
     try:
         return handler(args, sys.stdout)
+    except KeyboardInterrupt:
+        print(f"bg {args.command}: interrupted", file=sys.stderr)
+        return 130
     except BondGraphError as exc:
         print(f"bg {args.command}: {exc}", file=sys.stderr)
         return 2

@@ -135,3 +135,28 @@ def test_simulate_prints_no_stray_warnings(tmp_path):
                                "--t-end", "0.01"], capture_output=True, text=True, env=env)
         assert proc.returncode == 0, proc.stderr
         assert proc.stderr == "", proc.stderr
+
+
+def test_ctrl_c_is_a_message_and_status_130_not_a_traceback(capsys, monkeypatch):
+    from bondgraph import cli
+
+    def interrupted(args, out):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(cli, "cmd_check", interrupted)
+    assert cli.main(["check", FULL]) == 130
+    err = capsys.readouterr().err
+    assert err == "bg check: interrupted\n"
+
+
+def test_the_second_name_runs_the_same_program():
+    """`bg` loses to the shell's builtin in bash and zsh: `bgsim` is the same program."""
+    import shutil
+    import subprocess
+    import sys
+    import tomllib
+    with open(os.path.join(MODELS, "..", "pyproject.toml"), "rb") as fh:
+        scripts = tomllib.load(fh)["project"]["scripts"]
+    assert scripts["bgsim"] == scripts["bg"] == "bondgraph.cli:main"
+    exe = shutil.which("bgsim") or os.path.join(os.path.dirname(sys.executable), "bgsim")
+    run = subprocess.run([exe, "check", REDUCED], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0 and "valid" in run.stdout
