@@ -125,11 +125,16 @@ class SteadyState:
         raise AnalysisError(f"no power of '{element}' in model '{eqs.name}' (a one-port "
                             "element or source)", element=element)
 
+    def absorbed(self, element: str) -> sp.Expr:
+        """Power into ``element``: a source's delivered power with its sign reversed, an R's
+        or a storage's as :meth:`power` gives it."""
+        p = self.power(element)
+        return -p if element in self.equations.supplies else p
+
     def efficiency(self, into: str, source: str) -> sp.Expr:
         """Power absorbed by ``into`` over power delivered by ``source`` (eq. 18's
         ``P_elec / P_mech`` with ``into`` the electrical source, generated power positive)."""
-        absorbed = -self.power(into) if into in self.equations.supplies else self.power(into)
-        return absorbed / self.power(source)
+        return self.absorbed(into) / self.power(source)
 
 
 def steady_state(eqs: ModeEquations, given: Mapping[str, object],

@@ -163,8 +163,7 @@ def regeneration(eqs: ModeEquations, port: str | None = None, drive: str | None 
     v_open = tidy(open_[f"{port}.e"])
     eta = tidy(run.efficiency(port, drive))
     along = {V: (1 - gamma) * v_open}
-    absorbed = -run.power(port) if port in eqs.supplies else run.power(port)
-    (kn, num), (kd, den) = (_low_order(absorbed.xreplace(along), w),
+    (kn, num), (kd, den) = (_low_order(run.absorbed(port).xreplace(along), w),
                             _low_order(run.power(drive).xreplace(along), w))
     eta_g = tidy(num / den) if kn == kd else None      # else no limit independent of omega
     b_open, b_short = _slope(t_open, w), _slope(t_short, w)

@@ -267,6 +267,7 @@ def report(fig7=None, fig9=None) -> str:
     _, v9 = _values("pwm_braking.yaml", fig9[0]["point"])
     _, vr = _values("knee_reduced.yaml")
     rm = _reproducing_rm(vr)
+    constants = paper_constants()
     r8 = (1.0 - PAPER["fig8_eta"]) ** 2 / (4.0 * PAPER["fig8_eta"])
     k2 = v7["k_theta"] ** 2
     peaks = ", ".join(
@@ -283,7 +284,7 @@ def report(fig7=None, fig9=None) -> str:
         rm_fig7=v7["keq"] ** 2 / (PAPER["fig7_max"] / k2 - v7["beq"]),
         rm_fig7_on=v7["keq"] ** 2 / (PAPER["fig7_max"] / k2 - v7["beq"]) - 2 * v7["R_on"],
         r_on=v7["R_on"], fig5_axis=PAPER["fig5_torque_axis"],
-        fig5_now=manifold()["torque_range"][1],
+        fig5_now=next(r["model"] for r in constants if r["quantity"].startswith("Fig. 5 torque")),
         fig5_then=manifold(overrides={"Rm": rm["fig8"]})["torque_range"][1],
         raise8=100 * (vr["Rm"] / rm["fig8"] - 1), eta9=PAPER["fig9_eta"], peaks=peaks)
-    return head + render(paper_constants() + simulated_rows(fig7, fig9))
+    return head + render(constants + simulated_rows(fig7, fig9))

@@ -13,7 +13,7 @@ import sympy as sp
 
 from bondgraph import derive, load
 from bondgraph.analysis import AnalysisError, steady_state
-from bondgraph.cli import main
+from tests.helpers import run_cli
 from bondgraph.examples import TABLE_I
 from bondgraph.regen import regeneration
 from tests.reference import knee as ref
@@ -140,9 +140,7 @@ def test_full_knee_at_constant_knee_speed_against_lagrange():
 # ---- bg regen, as a user runs it -----------------------------------------------------
 
 def _regen(capsys, *argv):
-    code = main(["regen", *argv])
-    out = capsys.readouterr()
-    return code, out
+    return run_cli(capsys, "regen", *argv)
 
 
 def _btot(theta, p=TABLE_I):
@@ -150,10 +148,10 @@ def _btot(theta, p=TABLE_I):
 
 
 def test_bg_regen_json_against_closed_forms(capsys):
-    code, out = _regen(capsys, os.path.join(MODELS, "knee_reduced.yaml"), "--angle",
+    code, out, err = _regen(capsys, os.path.join(MODELS, "knee_reduced.yaml"), "--angle",
                        "theta_k", "--json")
-    assert code == 0 and out.err == ""
-    res = json.loads(out.out)
+    assert code == 0 and err == ""
+    res = json.loads(out)
     p = ref.reduced_parameters_numeric(0.75)       # the model's own angle
     a, k2 = TABLE_I["Rm"] * p["beq"], p["keq"] ** 2
     g_star = (np.sqrt(a * (a + k2)) - a) / k2
@@ -184,19 +182,19 @@ def test_bg_regen_json_against_closed_forms(capsys):
 def test_bg_regen_eta_star_and_the_jacobian(capsys, friction, depends):
     """bm and bl sit before the linkage, as kt does: Rm beq/keq^2 = Rm (bm + kl^2 bl)/kt^2
     whatever k_theta is. Only friction after it (bk) makes eta* depend on the angle."""
-    code, out = _regen(capsys, os.path.join(MODELS, "knee_reduced.yaml"), "--angle",
+    code, out, err = _regen(capsys, os.path.join(MODELS, "knee_reduced.yaml"), "--angle",
                        "theta_k", "--set", friction, "--json")
     assert code == 0
-    lo, hi = json.loads(out.out)["efficiency"]["peak_over_angles"]
+    lo, hi = json.loads(out)["efficiency"]["peak_over_angles"]
     assert (hi - lo > 1e-3) if depends else (hi - lo < 1e-12)
 
 
 def test_bg_regen_text_and_full_model(capsys):
-    code, out = _regen(capsys, os.path.join(MODELS, "knee_full.yaml"), "--angles",
+    code, out, err = _regen(capsys, os.path.join(MODELS, "knee_full.yaml"), "--angles",
                        "0.5:1.2:8", "--speeds", "0:6:4")
-    assert code == 0 and out.err == ""
-    assert "port V (electrical), drive tau_ext (mechanical)" in out.out
-    assert "maximum damping at theta_k = 0.852" in out.out
+    assert code == 0 and err == ""
+    assert "port V (electrical), drive tau_ext (mechanical)" in out
+    assert "maximum damping at theta_k = 0.852" in out
 
 
 @pytest.mark.parametrize("argv, needle", [
@@ -208,11 +206,11 @@ def test_bg_regen_text_and_full_model(capsys):
     (["knee_reduced.yaml", "--set", "Rm=nan"], "Rm"),
 ])
 def test_bg_regen_bad_input_exits_2_with_the_file(capsys, argv, needle):
-    code, out = _regen(capsys, os.path.join(MODELS, argv[0]), *argv[1:])
+    code, out, err = _regen(capsys, os.path.join(MODELS, argv[0]), *argv[1:])
     assert code == 2
-    assert needle in out.err and "Traceback" not in out.err
+    assert needle in err and "Traceback" not in err
     if "--set" not in argv and "--angles" not in argv and "--speeds" not in argv:
-        assert argv[0] in out.err
+        assert argv[0] in err
 
 
 # ---- bg regen on models that are not the shipped ones (review findings) ----------------
@@ -242,10 +240,10 @@ def _model(tmp_path, beq="2.0", extra="", port="Se", gy="coil -> keq, keq -> kne
 
 
 def _json_regen(capsys, path, *argv):
-    code, out = _regen(capsys, path, "--port", "V", "--drive", "tau_ext", "--json", *argv)
-    assert code == 0, out.err
-    assert "NaN" not in out.out and "Infinity" not in out.out
-    return json.loads(out.out)
+    code, out, err = _regen(capsys, path, "--port", "V", "--drive", "tau_ext", "--json", *argv)
+    assert code == 0, err
+    assert "NaN" not in out and "Infinity" not in out
+    return json.loads(out)
 
 
 def _base_peak(beq=2.0, Rm=1.6, keq=10.0):
@@ -253,8 +251,8 @@ def _base_peak(beq=2.0, Rm=1.6, keq=10.0):
 
 
 def test_bg_regen_without_units_asks_for_the_port_and_the_drive(capsys, tmp_path):
-    code, out = _regen(capsys, _model(tmp_path))
-    assert code == 2 and "name them (--port, --drive)" in out.err
+    code, out, err = _regen(capsys, _model(tmp_path))
+    assert code == 2 and "name them (--port, --drive)" in err
 
 
 @pytest.mark.parametrize("gy", ["coil -> keq, keq -> knee", "knee -> keq, keq -> coil"])
@@ -270,9 +268,9 @@ def test_bg_regen_does_not_depend_on_the_bond_directions(capsys, tmp_path, gy):
 def test_bg_regen_units_tell_the_port_from_the_drive(capsys):
     """The shipped models give their sources' values in V and N m: no names needed, and
     the answer does not depend on which source comes first."""
-    code, out = _regen(capsys, os.path.join(MODELS, "knee_reduced.yaml"), "--json")
+    code, out, err = _regen(capsys, os.path.join(MODELS, "knee_reduced.yaml"), "--json")
     assert code == 0
-    res = json.loads(out.out)
+    res = json.loads(out)
     assert (res["port"], res["drive"]) == ("V", "tau_ext")
 
 
@@ -314,18 +312,18 @@ def test_bg_regen_holds_a_third_source_at_its_value(capsys, tmp_path):
     w = np.asarray(res["speeds"])
     assert res["torque_open"][0] == pytest.approx((2.0 * w - 5.0).tolist(), rel=1e-12)
     assert res["efficiency"] is None          # a constant load: no quasi-static limit
-    code, out = _regen(capsys, path, "--port", "V", "--drive", "tau_ext")
-    assert code == 0 and "no quasi-static efficiency" in out.out
+    code, out, err = _regen(capsys, path, "--port", "V", "--drive", "tau_ext")
+    assert code == 0 and "no quasi-static efficiency" in out
 
 
 @pytest.mark.parametrize("setting, needle", [("Rm=0", "division by zero"),
                                              ("theta_k=2.21", "not finite"),
                                              ("Rm=-1", "negative"), ("bm=-1", "negative")])
 def test_bg_regen_singular_or_active_values_exit_2(capsys, setting, needle):
-    code, out = _regen(capsys, os.path.join(MODELS, "knee_reduced.yaml"), "--angle",
+    code, out, err = _regen(capsys, os.path.join(MODELS, "knee_reduced.yaml"), "--angle",
                        "theta_k", "--set", setting, "--json")
-    assert code == 2 and needle in out.err and "Traceback" not in out.err
-    assert out.out == ""
+    assert code == 2 and needle in err and "Traceback" not in err
+    assert out == ""
 
 
 def test_bg_regen_error_names_the_elements_line_not_the_parameters(capsys):
@@ -333,5 +331,30 @@ def test_bg_regen_error_names_the_elements_line_not_the_parameters(capsys):
     lines = open(path).read().splitlines()
     element = next(i for i, s in enumerate(lines, 1) if s.lstrip().startswith("Rm:")
                    and "type: R" in s)
-    code, out = _regen(capsys, path, "--drive", "Rm")
-    assert code == 2 and f"knee_reduced.yaml:{element}: element 'Rm'" in out.err
+    code, out, err = _regen(capsys, path, "--drive", "Rm")
+    assert code == 2 and f"knee_reduced.yaml:{element}: element 'Rm'" in err
+
+
+def test_bg_regen_full_knee_torques_against_lagrange(capsys):
+    """knee_full at constant knee speed, as `bg regen --json` prints it: the leads open
+    (i = 0) and shorted (V = 0) torques over the grid, with the inertial term 1/2 Jeq'
+    omega^2 the paper's eq. 10 drops, against Lagrange's equations solved here."""
+    code, out, err = _regen(capsys, os.path.join(MODELS, "knee_full.yaml"), "--angles",
+                            "0.3:1.2:4", "--speeds=-6:6:3", "--json")
+    assert code == 0, err
+    res = json.loads(out)
+    s = ref.paper_symbols()
+    didt, dwdt = ref.lagrange_full_knee(s)
+    tau, i = sp.symbols("tau_ref i_ref")
+    vals = {getattr(s, k): v for k, v in TABLE_I.items() if hasattr(s, k)}
+    for a, theta in enumerate(res["angles"]):
+        for b, w in enumerate(res["speeds"]):
+            point = {**vals, s.theta_k: theta, s.omega: w}
+            t_open = sp.solve(dwdt.subs(point).subs({s.i: 0, s.tau_ext: tau}), tau)[0]
+            short = sp.solve([didt.subs(point).subs({s.V: 0, s.i: i}),
+                              dwdt.subs(point).subs({s.i: i, s.tau_ext: tau})], [tau, i],
+                             dict=True)[0]
+            assert res["torque_open"][a][b] == pytest.approx(float(t_open), rel=1e-10,
+                                                             abs=1e-10)
+            assert res["torque_short"][a][b] == pytest.approx(float(short[tau]), rel=1e-10,
+                                                              abs=1e-10)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from bondgraph.cli import main
+from tests.helpers import run_cli
 from tests.reference import knee as ref
 
 MODELS = os.path.join(os.path.dirname(__file__), "..", "models")
@@ -16,10 +16,7 @@ FULL = os.path.join(MODELS, "knee_full.yaml")
 REDUCED = os.path.join(MODELS, "knee_reduced.yaml")
 
 
-def run(capsys, *argv):
-    code = main(list(argv))
-    out = capsys.readouterr()
-    return code, out.out, out.err
+run = run_cli          # (exit status, stdout, stderr) of bg in-process
 
 
 def test_check_prints_causality_bond_by_bond(capsys):

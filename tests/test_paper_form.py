@@ -12,7 +12,7 @@ import pytest
 import sympy as sp
 
 from bondgraph import load, paper_form
-from bondgraph.cli import main
+from tests.helpers import run_cli
 from bondgraph.model import Model
 from tests.reference import knee as ref
 
@@ -185,10 +185,7 @@ def test_nonlinear_storage_has_no_paper_form(capsys):
 
 # -- through the command line ---------------------------------------------------------------
 
-def run(capsys, *argv):
-    code = main(list(argv))
-    out = capsys.readouterr()
-    return code, out.out, out.err
+run = run_cli          # (exit status, stdout, stderr) of bg in-process
 
 
 def test_cli_text_prints_eq9_and_exact_eq10(capsys):
