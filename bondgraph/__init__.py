@@ -32,7 +32,7 @@ _WHERE = {
     "SimResult": "results", "validate": "validate", "load": "yamlio", "loads": "yamlio",
     "steady_state": "analysis", "SteadyState": "analysis", "AnalysisError": "analysis",
     "regeneration": "regen", "Regeneration": "regen", "paper_form": "paperform",
-    "PaperForm": "paperform",
+    "PaperForm": "paperform", "save": "modelfile_save", "dumps": "modelfile_save",
 }
 
 
@@ -51,4 +51,4 @@ __all__ = ["Model", "ModelSpec", "load", "loads", "build_graph", "BondGraph",
            "validate", "BondGraphError", "ModelError",
            "ModelErrors", "ExpressionError", "CausalityConflict", "AlgebraicLoopError",
            "DerivationError", "Source", "steady_state", "SteadyState", "AnalysisError",
-           "regeneration", "Regeneration", "paper_form", "PaperForm"]
+           "regeneration", "Regeneration", "paper_form", "PaperForm", "save", "dumps"]

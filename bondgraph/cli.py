@@ -1,8 +1,9 @@
-"""The ``bg`` command: check, equations, simulate, regen.
+"""The ``bg`` command: check, equations, simulate, regen, draw.
 
 Exit status: 0 on success, 2 on bad input (the message names file, line and
-element; no traceback), 1 on a failed run or an internal error, 130 on Ctrl-C (no
-traceback; outputs are written atomically, so none is left half-written). The same
+element; no traceback), 1 on a failed run or an internal error, 130 on Ctrl-C and
+143 on SIGTERM (one line, no traceback; outputs are written atomically, so none is
+left half-written, and an existing output survives a failed or interrupted run). The same
 program is installed as ``bg`` and as ``bgsim`` (in bash and zsh ``bg`` is a builtin).
 
 Examples
@@ -15,7 +16,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
+import threading
 import warnings
 
 import numpy as np
@@ -79,6 +82,12 @@ def cmd_check(args, out) -> int:
     for name, kind in c.storage.items():
         if kind is StorageCausality.DERIVATIVE:
             check_initial(bg, bg.element(name))
+    from .errors import ModelErrors
+    from .model import numeric_values
+    from .validate import element_value_errors
+    bad = element_value_errors(spec, numeric_values(spec))   # the file's own numbers
+    if bad:
+        raise ModelErrors(bad)
     out.write(f"model '{spec.name}' ({spec.file}): {len(spec.elements)} elements, "
               f"{len(spec.bonds)} bonds: valid\n")
     if spec.switches:
@@ -191,6 +200,8 @@ def _parse_samples(text):
 
 
 def cmd_simulate(args, out) -> int:
+    from .limits import OPTION, Limits
+    from .progress import ProgressBar
     from .simulation import DEFAULT_SAMPLES, simulate
     overrides = _parse_set(args.set)
     window = _parse_window(args.window)
@@ -200,22 +211,33 @@ def cmd_simulate(args, out) -> int:
     signals = [s.strip() for s in args.signals.split(",") if s.strip()] if args.signals \
         else None
     spec = _load(args.model, overrides)
+    from .results import check_output
     if args.out:
-        if not args.out.endswith((".csv", ".npz")):
-            raise ModelError(f"--out {args.out}: must end in .csv or .npz")
-        folder = os.path.dirname(os.path.abspath(args.out))
-        if not os.path.isdir(folder):
-            raise ModelError(f"--out {args.out}: no folder '{folder}'")
+        check_output(args.out, "--out", (".csv", ".npz"))
+    if args.plot:
+        check_output(args.plot, "--plot", (".png", ".svg", ".pdf"))
+    limits = Limits(**{k: getattr(args, k) for k in OPTION})
+    bar = ProgressBar(args.t_end, delay=0.0 if args.progress else 1.0,
+                      force=bool(args.progress))
+    bar.enabled = bar.enabled and not args.quiet
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = simulate(spec, args.t_end, window=window, method=args.method, solver=args.solver,
-                       samples=samples or DEFAULT_SAMPLES, dt=args.dt, signals=signals)
-    for w in caught:
-        print(f"bg simulate: warning: {w.message}", file=sys.stderr)
+        try:
+            res = simulate(spec, args.t_end, window=window, method=args.method,
+                           solver=args.solver, samples=samples or DEFAULT_SAMPLES, dt=args.dt,
+                           signals=signals, limits=limits, progress=bar)
+        finally:
+            bar.close()
+    for w in caught:       # numpy's overflow chatter: the failure message says it better
+        if not issubclass(w.category, RuntimeWarning):
+            print(f"bg simulate: warning: {w.message}", file=sys.stderr)
     if not res.success:
         print(f"bg simulate: the run failed: {res.message}", file=sys.stderr)
     if args.out and res.success:
         res.to_file(args.out)
+    if args.plot and res.success:
+        from .plotting import plot_result
+        plot_result(res, args.plot, signals, res.units)
     if args.json:
         out.write(res.to_json() + "\n")
     elif res.success:
@@ -324,21 +346,35 @@ def _parser():
                                  "simulate, regen. (In bash/zsh `bg` is also a builtin: run "
                                  "`bgsim ...`, `env bg ...` or `python -m bondgraph ...`.)")
     sub = ap.add_subparsers(dest="command", required=True)
-    c = sub.add_parser("check", help="validate, assign causality, list the states")
+    raw = argparse.RawDescriptionHelpFormatter
+    c = sub.add_parser("check", help="validate, assign causality, list the states",
+                       formatter_class=raw, epilog="example:\n  bgsim check "
+                       "models/pwm_braking.yaml --mode Q=off")
     c.add_argument("model")
     c.add_argument("--mode", action="append", metavar="SWITCH=on|off",
                    help="switched models: the mode to show (default: all on)")
-    e = sub.add_parser("equations", help="print the derived state equations")
+    e = sub.add_parser("equations", help="print the derived state equations",
+                       formatter_class=raw, epilog="example:\n  bgsim equations "
+                       "models/knee_full.yaml --format latex")
     e.add_argument("model")
     e.add_argument("--set", action="append", metavar="NAME=VALUE")
     e.add_argument("--format", choices=("text", "latex", "json"), default="text")
-    s = sub.add_parser("simulate", help="integrate from the model's initial values")
+    s = sub.add_parser("simulate", help="integrate from the model's initial values",
+                       formatter_class=raw, epilog="examples:\n  bgsim simulate "
+                       "models/knee_full.yaml --t-end 1 --window 0.5:1 --json\n  bgsim "
+                       "simulate models/pwm_braking.yaml --set f_pwm=25600 --samples events "
+                       "--signals Lm.f,Cuc.e --out run.csv --plot run.png")
     s.add_argument("model")
     s.add_argument("--set", action="append", metavar="NAME=VALUE")
     s.add_argument("--t-end", type=float, default=1.0)
     s.add_argument("--window", metavar="T0:T1",
                    help="window of the statistics, ledger and efficiency (default the run)")
-    s.add_argument("--out", metavar="FILE.csv|FILE.npz")
+    s.add_argument("--out", metavar="FILE.csv|FILE.npz",
+                   help="write the samples (CSV: a header of names and units; NPZ: the "
+                        "units as metadata)")
+    s.add_argument("--plot", metavar="FILE.png|FILE.svg|FILE.pdf",
+                   help="plot the signals (--signals, default the storages) against time; "
+                        "with --samples events every switching edge is a vertical jump")
     s.add_argument("--json", action="store_true",
                    help="print the summary: final values, exact mean/rms/min/max of every "
                         "signal over the window, energy ledger, efficiency, stats")
@@ -352,7 +388,18 @@ def _parser():
                    help="stiff integrator")
     s.add_argument("--solver", choices=("auto", "exact", "stiff"), default="auto",
                    help="switched models: exact piecewise-affine or stiff engine")
-    r = sub.add_parser("regen", help="regeneration manifold, damping bounds and the "
+    s.add_argument("--quiet", action="store_true",
+                   help="no progress bar (it shows on a terminal for runs over a second)")
+    s.add_argument("--progress", action="store_true", help=argparse.SUPPRESS)
+    from .limits import LIMIT_HELP, OPTION, Limits
+    budget = s.add_argument_group("the run's budget (a run beyond one is refused up front, "
+                                  "or stopped with a message naming the option)")
+    for name, option in OPTION.items():
+        budget.add_argument(option, type=int, default=getattr(Limits, name), metavar="N",
+                            help=f"{LIMIT_HELP[name]} (default %(default)s)")
+    r = sub.add_parser("regen", formatter_class=raw, epilog="example:\n  bgsim regen "
+                       "models/knee_reduced.yaml --angle theta_k --angles 0:1.5:31",
+                       help="regeneration manifold, damping bounds and the "
                        "quasi-static efficiency curve of a motor port")
     r.add_argument("model")
     r.add_argument("--set", action="append", metavar="NAME=VALUE")
@@ -367,18 +414,35 @@ def _parser():
     r.add_argument("--speeds", default="0:6:13", metavar="START:STOP:COUNT",
                    help="the speed grid (default 0:6:13)")
     r.add_argument("--json", action="store_true", help="print every number as JSON")
+    from .draw import add_parser as add_draw_parser
+    add_draw_parser(sub)
     return ap
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread like KeyboardInterrupt for SIGINT."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
 
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
-    handler = {"check": cmd_check, "equations": cmd_equations,
-               "simulate": cmd_simulate, "regen": cmd_regen}[args.command]
+    from .draw import cmd_draw
+    handler = {"check": cmd_check, "equations": cmd_equations, "simulate": cmd_simulate,
+               "regen": cmd_regen, "draw": cmd_draw}[args.command]
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return handler(args, sys.stdout)
     except KeyboardInterrupt:
         print(f"bg {args.command}: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print(f"bg {args.command}: terminated", file=sys.stderr)
+        return 143
     except BondGraphError as exc:
         print(f"bg {args.command}: {exc}", file=sys.stderr)
         return 2
@@ -391,6 +455,9 @@ def main(argv=None) -> int:
         print(f"bg {args.command}: internal error: {type(exc).__name__}: {exc} "
               "(set BG_DEBUG=1 for a traceback)", file=sys.stderr)
         return 1
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -28,6 +28,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .cache import DiskCache
+from .errors import ModelError
 from .model import ModelSpec, numeric_values, structure_key
 from .runtime import Runtime
 
@@ -137,7 +138,10 @@ class Compiler:
         from .equations import _parameters
         sm = self.symbolic(spec)
         mode = dict(mode or {})
-        eq = sm.equations(tuple(mode.get(n, True) for n in sm.switch_names))
+        try:
+            eq = sm.equations(tuple(mode.get(n, True) for n in sm.switch_names))
+        except ModelError as exc:
+            raise _located(exc, spec) from None
         return replace(eq, parameters=_parameters(spec, sm.names))
 
 
@@ -148,7 +152,21 @@ class _Deriver:
         self.compiler, self.spec = compiler, spec
 
     def __call__(self, key):
-        return self.compiler.symbolic(self.spec).derive(key)
+        try:
+            return self.compiler.symbolic(self.spec).derive(key)
+        except ModelError as exc:
+            raise _located(exc, self.spec) from None
+
+
+def _located(exc, spec):
+    """``exc`` with the file and line of the element it names, when it has none."""
+    for e in getattr(exc, "errors", None) or [exc]:
+        if e.source is None and e.element is not None:
+            e.source = spec.source_of(e.element)
+            e.args = (str(e),)
+    if getattr(exc, "errors", None):
+        exc.args = (str(exc),)
+    return exc
 
 
 _DEFAULT: list = []

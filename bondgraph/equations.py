@@ -31,6 +31,7 @@ from typing import Mapping
 import networkx as nx
 import numpy as np
 import sympy as sp
+from sympy.core.symbol import Str as _Str
 
 from .causality import Causality, StorageCausality, assign_causality, check_initial
 from .elements import Role
@@ -40,7 +41,20 @@ from .graph import TIME, BondGraph, build_graph, input_name
 from .model import ModelSpec
 
 __all__ = ["State", "Input", "Parameter", "Check", "ModeEquations", "derive", "derive_mode",
-           "signal_names", "sym", "T"]
+           "signal_names", "sym", "T", "InverseLaw", "OddRoot"]
+
+#: Use a law's closed-form real inverse when sympy gives one (an odd power, or a unique real
+#: branch). False: every nonlinear law the causality needs inverted is inverted numerically
+#: (:class:`InverseLaw`). For tests and diagnosis; it is not part of the structure key, so
+#: use it with a fresh ``Compiler(disk=False)``.
+CLOSED_FORM_INVERSES = True
+#: sympy's ``solve`` is tried on a law only up to this many operations (a larger law goes
+#: straight to the numerical inverse: solving it could take minutes), and on a polynomial
+#: law only up to degree 2: Cardano's formula for a cubic (``q/C0 + k*q^3``) loses most of
+#: its digits to cancellation at large arguments (it failed the 1e-8 check of the inverse
+#: at 370 V) and differentiates into pages, and a quartic's is pages long already
+SOLVE_MAX_OPS = 40
+SOLVE_MAX_DEGREE = 2
 
 
 def sym(name: str) -> sp.Symbol:
@@ -82,14 +96,182 @@ class Check:
 
     ``kind`` is ``"nonzero"`` (``expr`` is a divisor), ``"regular"`` (``expr`` is the
     square matrix of a linear algebraic loop, or ``E`` of derivative causality, that was
-    solved symbolically) or ``"inverse"`` (``expr = (sol, g, var, y)``: the branch ``sol(y)``
-    chosen as the inverse of the law ``y = g(var)``).
+    solved symbolically), ``"inverse"`` (``expr = (sol, g, var, y)``: the branch ``sol(y)``
+    chosen as the inverse of the law ``y = g(var)``), ``"monotone"`` (``expr = (g, var)``:
+    a nonlinear law the causality inverts, whose slope must not change sign) or
+    ``"solution"`` (``expr = (x, y)``: the inverse ``x`` at its argument ``y``, checked for
+    a real solution where ``y`` is constant).
     """
 
     kind: str
     expr: object
     element: str
     what: str
+
+
+class OddRoot(sp.Function):
+    """``OddRoot(z, n)``: the real ``n``-th root of ``z`` for odd ``n`` (``sign(z)*|z|^(1/n)``),
+    the closed-form inverse of a law ``y = a*(x + b)^n + c``. Differentiable away from 0
+    (``1/(n*OddRoot(z, n)^(n-1))``, no ``DiracDelta``); printed to numpy as ``cbrt(z)`` for
+    ``n = 3``, and as ``real_root(z, n)`` in equations.
+
+    Examples
+    --------
+    >>> z = sp.Symbol("z", real=True)
+    >>> OddRoot(-8, 3), sp.diff(OddRoot(z, 3), z)
+    (-2, 1/(3*real_root(z, 3)**2))
+    """
+
+    nargs = 2
+    is_real = True
+
+    @classmethod
+    def eval(cls, z, n):
+        if z.is_zero:
+            return sp.Integer(0)
+        if z.is_number and n.is_Integer:
+            return sp.sign(z) * sp.root(sp.Abs(z), n)
+        return None
+
+    def fdiff(self, argindex=1):
+        if argindex != 1:
+            raise sp.ArgumentIndexError(self, argindex)
+        n = self.args[1]
+        return 1 / (n * self**(n - 1))
+
+    def _sympystr(self, printer):
+        return f"real_root({printer._print(self.args[0])}, {self.args[1]})"
+
+    def _latex(self, printer, exp=None):
+        z, n = self.args
+        base = rf"\sqrt[{n}]{{{printer._print(z)}}}"
+        return rf"\left({base}\right)^{{{exp}}}" if exp else base
+
+    def _numpycode(self, printer):
+        z, n = printer._print(self.args[0]), int(self.args[1])
+        if n == 3:
+            return f"cbrt({z})"
+        return f"(sign({z})*abs({z})**(1/{n}))"
+
+
+class InverseLaw(sp.Function):
+    """``InverseLaw(y, x, g, k, name)``: the real ``x`` with ``g(x) = y``, the inverse of the
+    law ``y = g(x)`` of element ``name`` (its index ``k`` in the model) when the causality
+    needs it and it has no real closed form. ``x`` is bound here (a Dummy: ``g``'s own
+    variable); ``g`` may depend on parameters and signals, which are free.
+
+    Its derivative is ``(dy - dg|_x) / g'(x)`` at ``x = InverseLaw(...)`` (the implicit
+    function theorem): in ``y``, ``1/g'(x)``, so the analytic Jacobian keeps working.
+    Generated numpy code calls a safeguarded, vectorised Newton solver
+    (:data:`bondgraph.numcode.HELPERS`, ``inverse_law``) with ``g`` and ``g'`` as lambdas;
+    equations print it as ``inv[name](y)``.
+
+    Examples
+    --------
+    >>> f, y = sp.Dummy("f"), sp.Symbol("y", real=True)
+    >>> node = InverseLaw(y, f, f + sp.sin(f), 0, "Rx")
+    >>> node, sp.diff(node, y)
+    (inv[Rx](y), 1/(cos(inv[Rx](y)) + 1))
+    >>> round(float(InverseLaw(2, f, f + sp.sin(f), 0, "Rx").evalf()), 10)
+    1.1060601577
+    """
+
+    nargs = 5
+    is_real = True
+    is_commutative = True
+    _numcode_helpers = ("inverse_law",)
+
+    @classmethod
+    def eval(cls, y, x, g, k, name):
+        return None
+
+    def __new__(cls, y, x, g, k, name, **kwargs):
+        return super().__new__(cls, y, x, g, sp.Integer(k), _Str(str(name)), **kwargs)
+
+    @property
+    def law(self):
+        """``(x, g)``: the law's own variable and the law."""
+        return self.args[1], self.args[2]
+
+    @property
+    def element(self) -> str:
+        return self.args[4].name
+
+    @property
+    def index(self) -> int:
+        return int(self.args[3])
+
+    @property
+    def _numcode_bound(self):
+        return (self.args[1],)
+
+    @property
+    def free_symbols(self):
+        y, x, g = self.args[:3]
+        return y.free_symbols | (g.free_symbols - {x})
+
+    def _slope(self):
+        x, g = self.law
+        return _slope(g, x).xreplace({x: self})
+
+    def fdiff(self, argindex=1):
+        if argindex != 1:
+            raise sp.ArgumentIndexError(self, argindex)
+        return 1 / self._slope()
+
+    def _eval_derivative(self, s):
+        y, (x, g) = self.args[0], self.law
+        dy, dg = sp.diff(y, s), _slope(g, s).xreplace({x: self})
+        if dy == 0 and dg == 0:
+            return sp.Integer(0)
+        return (dy - dg) / self._slope()
+
+    def _eval_evalf(self, prec):
+        if self.free_symbols:
+            return None
+        x, g = self.law
+        try:
+            y = float(self.args[0].evalf(prec))
+            space = _numeric_helpers()
+            gf = sp.lambdify(x, g, "numpy")
+            dgf = sp.lambdify(x, _slope(g, x), "numpy")
+            v = float(space["_bg_inverse_law"](gf, dgf, y, self.index))
+        except (TypeError, ValueError, ArithmeticError):
+            return None
+        return sp.Float(v, prec) if np.isfinite(v) else None
+
+    def _sympystr(self, printer):
+        return f"inv[{self.element}]({printer._print(self.args[0])})"
+
+    def _latex(self, printer, exp=None):
+        base = (rf"\operatorname{{inv}}_{{\mathrm{{{self.element}}}}}"
+                rf"\left({printer._print(self.args[0])}\right)")
+        return rf"{base}^{{{exp}}}" if exp else base
+
+    def _numpycode(self, printer):
+        y, (x, g) = self.args[0], self.law
+        xi = sp.Symbol("_xi")
+        gi, dgi = g.xreplace({x: xi}), _slope(g, x).xreplace({x: xi})
+        return (f"_bg_inverse_law(lambda _xi: {printer._print(gi)}, "
+                f"lambda _xi: {printer._print(dgi)}, {printer._print(y)}, {self.index})")
+
+
+def _slope(g, x):
+    """``dg/dx``, with the ``DiracDelta`` of a ``sign``, ``abs`` or ``min``/``max`` kink
+    dropped (it is zero almost everywhere, and numpy has no such function)."""
+    d = sp.diff(g, x)
+    return d.replace(lambda e: isinstance(e, sp.DiracDelta), lambda e: sp.Integer(0)) \
+        if d.has(sp.DiracDelta) else d
+
+
+def _numeric_helpers():
+    if not _HELPER_SPACE:
+        from .numcode import HELPERS, compile_source
+        _HELPER_SPACE.update(compile_source(HELPERS["inverse_law"]))
+    return _HELPER_SPACE
+
+
+_HELPER_SPACE: dict = {}
 
 
 @dataclass(frozen=True)
@@ -201,7 +383,7 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool],
             checks.append(Check("nonzero", expr, el.name, what))
         return expr
 
-    for el in spec.elements:
+    for index, el in enumerate(spec.elements):
         et = bg.etype(el.name)
         bonds = bg.bonds_of(el.name)
         if et.ports == 1:
@@ -234,8 +416,10 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool],
                                           element=el.name)
                 want = "e" if receives_flow else "f"
                 if lhs != want:     # law gives lhs(other); causality needs other(lhs)
-                    g = _invert(g, fv if lhs == "e" else ev, ev if lhs == "e" else fv, el,
-                                checks)
+                    arg, bond_var = (ev, e) if lhs == "e" else (fv, f)
+                    n0 = len(checks)
+                    g = _invert(g, fv if lhs == "e" else ev, arg, el, checks, index)
+                    checks[n0:] = [_on_bond(c, arg, bond_var) for c in checks[n0:]]
                 if want == "e":
                     put(E_[b], g.xreplace({fv: f}), el.name)
                 else:
@@ -264,7 +448,7 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool],
                 storages[el.name] = energy
             else:
                 check_initial(bg, el)
-                x_of_own = _solve_state(law, x, own, el)
+                x_of_own = _solve_state(law, x, own, el, checks, index)
                 D = sp.Dummy(f"d{x.name}")
                 dsym[el.name] = D
                 dep_state[el.name] = x
@@ -376,12 +560,23 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool],
                      for c in checks))
 
 
+def _on_bond(c, arg, bond_var):
+    """A ``"solution"`` check with the law's argument ``arg`` (a Dummy) replaced by the
+    bond variable it stands for."""
+    if c.kind != "solution":
+        return c
+    return Check(c.kind, tuple(v.xreplace({arg: bond_var}) for v in c.expr), c.element,
+                 c.what)
+
+
 def _final_check(c, final):
     """A check's expression in states, inputs and parameters (bond variables removed)."""
     if c.kind == "nonzero":
         return final(c.expr)
     if c.kind == "regular":
         return c.expr.applyfunc(final)
+    if c.kind == "solution":
+        return tuple(final(e) for e in c.expr)
     return c.expr
 
 
@@ -504,32 +699,122 @@ def _singular(A) -> bool:
     return sp.simplify(A.det()) == 0
 
 
-def _invert(g, var, result, el, checks):
+def _invert(g, var, result, el, checks, index=0):
     """Solve ``y = g(var)`` for ``var`` and return it as a function of ``result`` (= y).
 
-    Branches that are not real inverses (checked at sample points) are dropped.
+    A linear law is inverted exactly; any other law through :func:`_law_inverse` (a closed
+    form when there is a real one, else the numerical :class:`InverseLaw`).
     """
     slope = sp.diff(g, var)
     if not slope.has(var) and slope != 0:          # linear law: the inverse is exact
         if not slope.is_number:
             checks.append(Check("nonzero", slope, el.name, "the slope of its law"))
         return (result - g.xreplace({var: 0})) / slope
+    return _law_inverse(g, var, result, el, checks, index)
+
+
+def _law_inverse(g, var, result, el, checks, index, given=None):
+    """``var`` as a function of ``result``, for a nonlinear law ``result = g(var)``.
+
+    In order of preference: an odd power ``a*(var + b)^n + c`` is inverted by the real root
+    (:class:`OddRoot`); a law sympy solves (small enough to try, see
+    :data:`SOLVE_MAX_OPS`) with exactly one real branch, free of ``I`` and printable to
+    numpy, by that branch (checked at the run's numbers, kind ``"inverse"``); any other by
+    :class:`InverseLaw`, a Newton iteration at run time. Every nonlinear inverse is checked
+    at the run's numbers for a monotone law (kind ``"monotone"``: otherwise the inverse is
+    ambiguous) and, where its argument is constant, for a real solution there (kind
+    ``"solution"``).
+    """
+    name = str(var.name).lstrip("_") if isinstance(var, sp.Dummy) else var.name
+    given = given or ("e" if name == "f" else "f" if name == "e" else "its output")
+    what = f"its law '{el.law}' (the causality needs {name} from {given})"
     y = sp.Dummy("y", real=True)
-    sols = [s for s in sp.solve(sp.Eq(y, g), var) if _real_inverse(s, g, var, y)]
-    if len(sols) != 1:
-        raise DerivationError("the causality here needs the inverse of the law, which has "
-                              f"{len(sols) or 'no'} real closed-form solution(s)",
-                              source=el.source, element=el.name)
-    checks.append(Check("inverse", (sols[0], g, var, y), el.name,
-                        "the inverse of its law chosen when the equations were derived"))
-    return sols[0].xreplace({y: result})
+    inverse, odd = (_odd_power_inverse(g, var, y, el, checks) if CLOSED_FORM_INVERSES
+                    else (None, False))
+    if inverse is None and CLOSED_FORM_INVERSES:
+        inverse = _closed_form_inverse(g, var, y)
+        if inverse is not None:
+            checks.append(Check("inverse", (inverse, g, var, y), el.name,
+                                "the inverse of its law chosen when the equations were "
+                                "derived"))
+    if not var.is_real:              # real from here on: d|f|/df = sign(f), not re and im
+        real = sp.Dummy(name, real=True)
+        g, var = g.xreplace({var: real}), real
+    if inverse is None:
+        inverse = InverseLaw(y, var, g, index, el.name)
+    if not odd:
+        checks.append(Check("monotone", (g, var), el.name, what))
+    out = inverse.xreplace({y: result})
+    checks.append(Check("solution", (out, result), el.name,
+                        f"its law '{el.law}', solved for {name} at {given} ="))
+    return out
+
+
+def _odd_power_inverse(g, var, y, el, checks):
+    """``(OddRoot((y - c)/a, n) - b, True)`` for ``g = a*(var + b)^n + c``, ``n >= 3`` odd,
+    else ``(None, False)``."""
+    try:
+        poly = sp.Poly(g, var)
+    except sp.PolynomialError:
+        return None, False
+    n = poly.degree()
+    if n < 3 or n % 2 == 0 or any(c.has(var) for c in poly.all_coeffs()):
+        return None, False
+    a = poly.LC()
+    b = sp.cancel(poly.coeff_monomial(var**(n - 1)) / (n * a))
+    c = sp.expand(g - a * (var + b)**n)
+    if c.has(var):
+        return None, False
+    if not a.is_number:
+        checks.append(Check("nonzero", a, el.name, "the leading coefficient of its law"))
+    elif a == 0:
+        return None, False
+    return OddRoot(sp.cancel((y - c) / a), n) - b, True
+
+
+def _closed_form_inverse(g, var, y):
+    """The unique real, printable branch of ``var = g^-1(y)`` from ``sympy.solve``, or None
+    (none, several, too large a law to try, a law with a kink, or ``solve`` gives up)."""
+    if sp.count_ops(g) > SOLVE_MAX_OPS or g.has(*_KINKED):
+        return None
+    try:
+        if sp.Poly(g, var).degree() > SOLVE_MAX_DEGREE:
+            return None
+    except sp.PolynomialError:
+        pass                                         # not a polynomial in var: try
+    try:
+        sols = sp.solve(sp.Eq(y, g), var)
+    except (NotImplementedError, ValueError, TypeError):
+        return None
+    sols = [s for s in sols if not s.has(sp.I) and _printable(s)
+            and _real_inverse(s, g, var, y)]
+    return sols[0] if len(sols) == 1 else None
+
+
+#: laws with these go straight to the numerical inverse: ``solve`` splits them into cases
+#: (a cubic with an ``abs`` ran for more than ten minutes)
+_KINKED = (sp.Abs, sp.sign, sp.Min, sp.Max, sp.Piecewise, sp.Heaviside)
+
+
+def _printable(expr) -> bool:
+    """Whether numpy code can be generated for ``expr`` (no LambertW, RootOf, ...)."""
+    from sympy.printing.numpy import NumPyPrinter
+    try:
+        NumPyPrinter({"fully_qualified_modules": False, "inline": True,
+                      "allow_unknown_functions": False, "strict": True}).doprint(expr)
+    except Exception:                                 # noqa: BLE001 - any refusal
+        return False
+    return True
 
 
 def _real_inverse(sol, g, var, y):
     others = sorted((sol.free_symbols | g.free_symbols) - {var, y}, key=str)
     for k, v in enumerate((0.1, 0.37, -0.23)):
         point = {s: 0.5 + 0.25 * ((j + k) % 3) for j, s in enumerate(others)}
-        x_val = complex(sol.xreplace({**point, y: v}).evalf())
+        try:
+            x_val = complex(sol.xreplace({**point, y: v}).evalf())
+        except (TypeError, ValueError):
+            return False
         if abs(x_val.imag) > 1e-9 * (1 + abs(x_val)):
             return False
         back = complex(g.xreplace({**point, var: x_val.real}).evalf())
@@ -538,13 +823,14 @@ def _real_inverse(sol, g, var, y):
     return True
 
 
-def _solve_state(law, x, own, el):
-    """For derivative causality: the energy variable as a function of the co-energy one."""
-    if sp.diff(law, x, 2) == 0 and law.subs(x, 0) == 0:
-        return own / sp.diff(law, x)
-    sols = sp.solve(sp.Eq(own, law), x)
-    if len(sols) != 1:
+def _solve_state(law, x, own, el, checks, index=0):
+    """For derivative causality: the energy variable as a function of the co-energy one
+    (a nonlinear law through :func:`_law_inverse`)."""
+    if sp.diff(law, x, 2) == 0 and sp.diff(law, x) != 0:       # linear: exact
+        return (own - law.subs(x, 0)) / sp.diff(law, x)
+    if sp.diff(law, x) == 0:
         raise DerivationError("derivative causality needs the inverse of this element's "
-                              "law, which has no unique closed form", source=el.source,
+                              "law, which does not depend on its state", source=el.source,
                               element=el.name)
-    return sols[0]
+    return _law_inverse(law, x, own, el, checks, index,
+                        given="e" if el.type == "C" else "f")

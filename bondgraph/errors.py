@@ -24,13 +24,23 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Source:
-    """Where a piece of a model came from: a file (or ``"<dsl>"``) and a line."""
+    """Where a piece of a model came from: a file (or ``"<dsl>"``), a line and, for a
+    problem in the file's text itself, a column (both 1-based).
+
+    >>> str(Source("m.yaml", 4)), str(Source("m.yaml", 4, 12)), str(Source("m.yaml"))
+    ('m.yaml:4', 'm.yaml:4:12', 'm.yaml')
+    """
 
     file: str = "<dsl>"
     line: int | None = None
+    column: int | None = None
 
     def __str__(self) -> str:
-        return self.file if self.line is None else f"{self.file}:{self.line}"
+        if self.line is None:
+            return self.file
+        if self.column is None:
+            return f"{self.file}:{self.line}"
+        return f"{self.file}:{self.line}:{self.column}"
 
 
 class BondGraphError(Exception):

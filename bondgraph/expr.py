@@ -122,6 +122,9 @@ class _Parser:
         return self.error(f"unexpected token {t.text!r}", t.col)
 
     def checked(self, e, col):
+        if e.has(sympy.zoo, sympy.nan, sympy.oo, sympy.I):     # 1/0, log(0), 0/0, sqrt(-1)
+            raise self.error("not a finite real number (a division by zero, or a log, "
+                             "sqrt or power outside its domain)", col)
         # Exact numbers beyond double range cost in proportion to their size.
         for p in sympy.Add.make_args(e):
             for a in (p, *p.args[:1]):      # a term and its coefficient

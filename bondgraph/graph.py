@@ -61,6 +61,9 @@ class BondGraph:
         return [e.name for e in self.spec.elements if self.etype(e.name).role in roles]
 
 
+MAX_SWITCHES = 62   # as solvers._common: a mode is a bit mask in an int64
+
+
 def build_graph(spec: ModelSpec) -> BondGraph:
     """Validate ``spec`` and return its :class:`BondGraph`.
 
@@ -72,6 +75,11 @@ def build_graph(spec: ModelSpec) -> BondGraph:
         parameters, junctions with fewer than two bonds, signals naming nothing.
     """
     errors: list[ModelError] = []
+    if len(spec.switches) > MAX_SWITCHES:
+        extra = spec.switches[MAX_SWITCHES]
+        errors.append(ModelError(f"{len(spec.switches)} switches: at most {MAX_SWITCHES} are "
+                                 "supported (a mode is a 64-bit mask); this is the first "
+                                 "beyond", source=extra.source, element=extra.name))
     g = nx.MultiDiGraph(name=spec.name)
     elements = {}
     for e in spec.elements:
@@ -132,6 +140,9 @@ def build_graph(spec: ModelSpec) -> BondGraph:
 
     errors += _check_names(spec, elements)
     errors += efficiency_errors(spec)
+    if not errors:                       # units are checked on a sound structure only
+        from .units import infer_units
+        errors += list(infer_units(spec).errors)
     if errors:
         raise ModelErrors(errors)
     return BondGraph(spec, g)

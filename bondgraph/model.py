@@ -58,6 +58,9 @@ class ElementSpec:
     #: a storage that should carry the state when it is rigidly coupled to others
     #: (see :func:`~bondgraph.causality.assign_causality`)
     state: bool = False
+    #: an active element whose value may be negative (see
+    #: :func:`bondgraph.validate.element_value_errors`)
+    allow_negative: bool = False
 
 
 @dataclass(frozen=True)
@@ -212,11 +215,15 @@ class Model:
 
     # -- elements ----------------------------------------------------------
     def add(self, name: str, type: str, *, value=None, law=None, modulus=None,
-            initial=None, switch=None, state=False) -> str:
+            initial=None, switch=None, state=False, allow_negative=False) -> str:
         """Add an element; ``state=True`` on a C or I prefers it as the state of the
-        storages it is rigidly coupled to."""
+        storages it is rigidly coupled to; ``allow_negative=True`` lets an active
+        element's value be negative."""
         if not isinstance(state, bool):
             raise ModelError(f"'state' must be True or False, got {state!r}", element=name)
+        if not isinstance(allow_negative, bool):
+            raise ModelError(f"'allow_negative' must be True or False, got {allow_negative!r}",
+                             element=name)
         fields = {}
         for key, v in (("value", value), ("law", law), ("modulus", modulus),
                        ("initial", initial)):
@@ -230,7 +237,7 @@ class Model:
                 v = pname
             fields[key] = v
         self._elements.append(ElementSpec(name, str(type), switch=switch, state=state,
-                                          **fields))
+                                          allow_negative=allow_negative, **fields))
         return name
 
     def Se(self, name, value, **kw): return self.add(name, "Se", value=value, **kw)
@@ -275,9 +282,11 @@ class Model:
 
     def spec(self) -> ModelSpec:
         """Freeze the declaration into a :class:`ModelSpec`."""
-        return ModelSpec(self.name, tuple(self._parameters.values()), tuple(self._elements),
-                         tuple(self._bonds), tuple(self._signals), tuple(self._switches),
-                         description=self.description, efficiency=self._efficiency)
+        from .units import apply_units
+        return apply_units(ModelSpec(self.name, tuple(self._parameters.values()),
+                                     tuple(self._elements), tuple(self._bonds),
+                                     tuple(self._signals), tuple(self._switches),
+                                     description=self.description, efficiency=self._efficiency))
 
 
 def _number_or_text(v):

@@ -107,6 +107,23 @@ class SimResult:
         return name in self.signals
 
     @property
+    def units(self) -> dict[str, str]:
+        """The unit of every sampled signal that has one (``t`` in s, energy integrals
+        ``E[...]`` in J), inferred from the model (:func:`bondgraph.units.infer_units`)."""
+        if "units" not in self._windows:
+            spec = getattr(self.run, "spec", None)
+            out = {"t": "s"}
+            if spec is not None:
+                from .units import infer_units
+                um = infer_units(spec)
+                for name in self.signals:
+                    u = "J" if name.startswith("E[") else um.signal_unit(name)
+                    if u is not None:
+                        out[name] = u
+            self._windows["units"] = out
+        return dict(self._windows["units"])
+
+    @property
     def window(self) -> tuple[float, float] | None:
         return None if self.window_summary is None else self.window_summary.window
 
@@ -255,19 +272,44 @@ class SimResult:
         return json.dumps(self.summary(window), indent=2, sort_keys=True)
 
     def to_file(self, path: str) -> None:
-        """Write the samples to ``.csv`` or ``.npz``, atomically (``side`` is a column)."""
+        """Write the samples to ``.csv`` or ``.npz``, atomically (``side`` is a column).
+
+        CSV: a header row of ``name [unit]`` (no brackets where the unit is unknown or
+        for ``side``), then one row per sample. NPZ: one array per name, and
+        ``__metadata__``, a JSON string ``{"units": {name: unit or ""}}``.
+        """
         names = ["t", "side"] + sorted(self.signals)
         cols = [self.t, self.side.astype(float)] + [self.signals[n] for n in names[2:]]
+        units = self.units
         if path.endswith(".npz"):
             def write(fh):
-                np.savez(fh, **dict(zip(names, cols)))
+                meta = np.array(json.dumps({"units": {n: units.get(n, "") for n in names}}))
+                np.savez(fh, **dict(zip(names, cols)), __metadata__=meta)
         elif path.endswith(".csv"):
             def write(fh):
-                fh.write((",".join(names) + "\n").encode())
+                head = [f"{n} [{units[n]}]" if units.get(n) else n for n in names]
+                fh.write((",".join(head) + "\n").encode())
                 np.savetxt(fh, np.column_stack(cols), delimiter=",", fmt="%.17g")
         else:
             raise ValueError(f"{path}: output must end in .csv or .npz")
         write_atomic(path, write)
+
+
+def check_output(path, option: str, suffixes) -> str:
+    """An output's format (its suffix, lower case, without the dot), checked before any
+    work: a bad suffix, a missing folder or a place that cannot be written is a
+    :class:`~bondgraph.errors.ModelError` naming ``option``."""
+    from .errors import ModelError
+    fmt = os.path.splitext(str(path))[1].lower()
+    if fmt not in suffixes:
+        raise ModelError(f"{option} {path}: must end in {' or '.join(suffixes)}")
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise ModelError(f"{option} {path}: no folder '{folder}'")
+    if not os.access(folder, os.W_OK) or os.path.isdir(path) or \
+            (os.path.exists(path) and not os.access(path, os.W_OK)):
+        raise ModelError(f"{option} {path}: cannot write there")
+    return fmt[1:]
 
 
 def write_atomic(path: str, write) -> None:
@@ -275,6 +317,9 @@ def write_atomic(path: str, write) -> None:
     d = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-", suffix=os.path.basename(path))
     try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)          # as open() would make it, not mkstemp's 0600
         with os.fdopen(fd, "wb") as fh:
             write(fh)
         os.replace(tmp, path)

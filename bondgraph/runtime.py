@@ -37,7 +37,7 @@ import numpy as np
 from .cache import compile_source
 from .errors import DerivationError, ModelError, ModelErrors
 
-__all__ = ["Runtime", "ModeFunctions", "schedule_of"]
+__all__ = ["Runtime", "ModeFunctions", "schedule_of", "LawInversionWarning"]
 
 
 @dataclass(frozen=True)
@@ -195,17 +195,27 @@ class Runtime:
         Raises
         ------
         ModelErrors
-            Naming the element whose divisor is zero, whose algebraic loop is singular
-            or whose law's inverse branch does not hold at these numbers.
+            Naming the element whose divisor is zero, whose algebraic loop is singular,
+            whose law's inverse branch does not hold at these numbers, whose law the
+            causality inverts is not monotone (its slope changes sign at the probes), or
+            whose inverse has no real solution at its argument (where that is constant;
+            not repeated for a law already reported as not monotone).
         """
-        errors = []
-        for kind, element, what, fn in mf.checks:
+        errors, not_monotone = [], set()
+        for kind, element, what, fn in sorted(mf.checks, key=lambda c: c[0] == "solution"):
             with np.errstate(all="ignore"):
                 try:
                     v = np.asarray(fn(u, p), dtype=float)
                 except (ArithmeticError, ValueError, TypeError):
                     v = np.array([np.nan])
+            failed = getattr(fn, "__globals__", {}).get("_bg_inverse_failed")
+            if failed:
+                del failed[:]                 # reported here, by the check, not warned
             bad = _check_failure(kind, v)
+            if bad and kind == "solution" and element in not_monotone:
+                continue                      # said already: its law is not monotone
+            if bad and kind == "monotone":
+                not_monotone.add(element)
             if bad:
                 errors.append(ModelError(
                     f"in mode {self.describe(mf.key)}: {what} {bad} at these parameter values",
@@ -220,6 +230,34 @@ INVERSE_PROBES = tuple(s * v for s in (1e-6, 1e-3, 1.0, 1e3) for v in (0.1, 0.37
 
 
 def _check_failure(kind, v) -> str | None:
+    if kind == "monotone":
+        # the law's slope at INVERSE_PROBES (as values of its own variable): a sign change
+        # means two solutions for some efforts (or flows), an ambiguous inverse
+        x = np.asarray(INVERSE_PROBES)
+        if v.shape != x.shape:
+            return None
+        ok = np.isfinite(v)
+        if not ok.any():
+            return None
+        tol = 1e-13 * float(np.max(np.abs(v[ok])))
+        sign = np.where(ok & (v > tol), 1, np.where(ok & (v < -tol), -1, 0))
+        if not sign.any():
+            return "is flat (zero slope at every probe), so it has no inverse,"
+        order = np.argsort(x)
+        xs, ss = x[order][sign[order] != 0], sign[order][sign[order] != 0]
+        change = np.nonzero(ss[1:] != ss[:-1])[0]
+        if change.size:
+            a, b = float(xs[change[0]]), float(xs[change[0] + 1])
+            return (f"is not monotone (its slope changes sign between {a:g} and {b:g}), so "
+                    "the inverse is ambiguous,")
+        return None
+    if kind == "solution":
+        # (x, y): the inverse x at its constant argument y
+        if v.size != 2 or not np.isfinite(v[1]):
+            return None
+        return None if np.isfinite(v[0]) else (
+            f"{v[1]:.6g}, has no unique real solution (the value is outside the law's range, "
+            "or the law is not monotone there)")
     if kind == "inverse":
         # g(sol(y)) - y at the probes: NaN where y is outside the law's range (skipped)
         y = np.asarray(INVERSE_PROBES)
@@ -248,6 +286,12 @@ def _check_failure(kind, v) -> str | None:
 def assemble_mode(key, funcs, meta, seconds, from_cache) -> ModeFunctions:
     """Wrap a mode's raw functions into the :class:`ModeFunctions` the driver uses."""
     n, m = meta["n"], meta["m"]
+    laws = meta.get("inverse_laws")
+    if laws:                     # functions of (t, x, u, p) that may invert a law numerically
+        watch = _InversionWatch(laws, funcs["rhs"].__globals__.get("_bg_inverse_failed"))
+        funcs = {name: watch(f) if name in ("rhs", "jac", "observed", "reset") or
+                 (name.startswith("guard") and name[5:].isdigit()) else f
+                 for name, f in funcs.items()}
 
     def arrays(f):
         return lambda uu, p: tuple(np.asarray(v, float) for v in f(uu, p))
@@ -296,6 +340,51 @@ def assemble_mode(key, funcs, meta, seconds, from_cache) -> ModeFunctions:
                          guards, reset, reset_affine, funcs["observed"],
                          tuple(meta["observed"]), forms, form_index, checks, seconds,
                          from_cache)
+
+
+class LawInversionWarning(UserWarning):
+    """A law inverted numerically had no (unique) real solution where it was evaluated."""
+
+
+class _InversionWatch:
+    """Wraps a mode's functions whose code inverts laws numerically (``InverseLaw``): the
+    generated solver returns NaN where a law has no unique real solution, and records it;
+    this names the element in a :class:`LawInversionWarning`, once per element and run (the
+    run's parameter vector, the last argument of every call). The NaN itself stops the run
+    as any non-finite state does, with the time and the mode."""
+
+    def __init__(self, laws, failed):
+        self.laws = {int(k): (name, var, given) for k, name, var, given in laws}
+        self.failed = failed if failed is not None else []
+        self.run, self.warned = None, set()
+
+    def __call__(self, f):
+        failed, report = self.failed, self.report
+
+        def watched(*args):
+            out = f(*args)
+            if failed:
+                report(args)
+            return out
+        return watched
+
+    def report(self, args):
+        import warnings
+        if args[-1] is not self.run:
+            self.run, self.warned = args[-1], set()
+        entries = list(self.failed)
+        del self.failed[:]
+        t = args[0] if np.ndim(args[0]) == 0 else None
+        for k, y in entries:
+            name, var, given = self.laws.get(k, (f"#{k}", "x", "y"))
+            if name in self.warned:
+                continue
+            self.warned.add(name)
+            when = f" (t={float(t):.17g})" if t is not None else ""
+            warnings.warn(f"element '{name}': its law has no unique real solution for {var} "
+                          f"at {given} = {y:.6g}{when}: the equations are not finite there "
+                          "(is the law monotone, and is this value in its range?)",
+                          LawInversionWarning, stacklevel=3)
 
 
 def _edges(part, t0, t1):

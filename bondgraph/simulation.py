@@ -23,6 +23,7 @@ True
 """
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from typing import Mapping
 
@@ -33,6 +34,7 @@ import solvers
 from .compiler import default_compiler
 from .energy import Ledger
 from .errors import ModelError
+from .limits import OPTION, BudgetError, Limits, check_run, predicted_intervals
 from .model import ModelSpec, numeric_values
 from .results import SimResult, WindowSummary
 from .validate import validate
@@ -40,6 +42,10 @@ from .validate import validate
 __all__ = ["simulate", "JumpWarning", "DEFAULT_SAMPLES"]
 
 DEFAULT_SAMPLES = 2001
+
+
+class SampleWarning(UserWarning):
+    """The samples were thinned to stay within the run's output budget."""
 
 
 class JumpWarning(UserWarning):
@@ -55,8 +61,9 @@ class _Run:
     """One run's numbers on a runtime: the solver-facing system, the signals, and what is
     needed to evaluate them (also for re-runs over other windows)."""
 
-    def __init__(self, spec, runtime, p, signals):
+    def __init__(self, spec, runtime, p, signals, limits=None):
         self.spec, self.rt, self.p = spec, runtime, p
+        self.limits = limits or Limits()
         rt = runtime
         self.n, self.m = rt.n, len(rt.ledger)
         self.u0 = rt.inputs(0.0, p)
@@ -93,6 +100,10 @@ class _Run:
         u_at = (lambda t: rt.inputs(t, p)) if rt.time_varying else (lambda t: u0)
 
         def mode(key):
+            if key not in self.checked and len(self.checked) >= self.limits.max_modes:
+                raise BudgetError(f"the run reached more than {self.limits.max_modes} modes "
+                                  f"(the next: {rt.describe(key)}): raise "
+                                  f"{OPTION['max_modes']}")
             mf = rt.mode(key)
             if key not in self.checked:
                 rt.check_mode(mf, u0, p, self.where)
@@ -227,10 +238,18 @@ class _Run:
 
     # -- one engine run ------------------------------------------------------------------
     def solve(self, t_span, x0, key0=None, *, t_eval=None, window=None, engine="auto",
-              method="Radau", rtol=1e-9, atol=1e-11, max_step=np.inf):
-        return solvers.simulate_hybrid(self.system, t_span, x0, key0, engine=engine,
-                                       method=method, rtol=rtol, atol=atol, max_step=max_step,
-                                       t_eval=t_eval, window=window)
+              method="Radau", rtol=1e-9, atol=1e-11, max_step=np.inf, progress=None):
+        lim = self.limits
+        out = solvers.simulate_hybrid(self.system, t_span, x0, key0, engine=engine,
+                                      method=method, rtol=rtol, atol=atol, max_step=max_step,
+                                      t_eval=t_eval, window=window, max_events=lim.max_events,
+                                      max_steps=lim.max_steps, max_samples=lim.max_samples,
+                                      progress=progress)
+        for name in ("max_events", "max_steps"):
+            if not out.success and out.message.startswith(f"{name}="):
+                out = dataclasses.replace(out, message=f"{out.message} (the run's budget: "
+                                          f"raise {OPTION[name]})")
+        return out
 
     def window_summary(self, out, window, t_end) -> WindowSummary | None:
         """Statistics and ledger of ``window`` from an engine result (None if it failed)."""
@@ -255,25 +274,36 @@ class _Run:
                              integral=dict(zip(names, ws.integral.tolist())))
 
 
-def _sample_times(t0, t_end, samples, dt):
+def _sample_count(t0, t_end, samples, dt):
+    """How many samples a grid will have (None for event sampling), before it exists."""
     if dt is not None:
         dt = float(dt)
         if not (np.isfinite(dt) and dt > 0):
             raise ModelError(f"--dt {dt:g}: the sample step must be finite and > 0")
+        return float(np.floor((t_end - t0) / dt * (1 + 1e-12))) + 2
+    if samples == "events":
+        return None
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
+        raise ModelError(f"--samples {samples!r}: expected an integer >= 2 or 'events'")
+    return int(samples)
+
+
+def _sample_times(t0, t_end, samples, dt):
+    if dt is not None:
+        dt = float(dt)
         k = int(np.floor((t_end - t0) / dt * (1 + 1e-12)))
         t = t0 + dt * np.arange(k + 1)
         return t if t[-1] == t_end else np.append(t, t_end)
     if samples == "events":
         return None
-    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
-        raise ModelError(f"--samples {samples!r}: expected an integer >= 2 or 'events'")
     return np.linspace(t0, t_end, int(samples))
 
 
 def simulate(spec: ModelSpec, t_end: float, *, overrides: Mapping[str, float] | None = None,
              window=None, samples=DEFAULT_SAMPLES, dt: float | None = None, signals=None,
              solver: str = "auto", method: str = "Radau", rtol: float = 1e-9,
-             atol: float = 1e-11, max_step: float = np.inf, compiler=None) -> SimResult:
+             atol: float = 1e-11, max_step: float = np.inf, compiler=None,
+             limits: Limits | None = None, progress=None) -> SimResult:
     """Simulate ``spec`` from its initial values over ``[0, t_end]``.
 
     Parameters
@@ -297,6 +327,14 @@ def simulate(spec: ModelSpec, t_end: float, *, overrides: Mapping[str, float] | 
     solver : ``"auto"``, ``"exact"`` or ``"stiff"``
         ``auto`` runs the exact piecewise-affine engine when every mode reached is affine.
     method, rtol, atol, max_step : the stiff engine's integrator and tolerances
+    limits : Limits, optional
+        The run's budget (:class:`bondgraph.limits.Limits`): a schedule or sample grid
+        beyond it is refused before anything is allocated (:class:`BudgetError`); too
+        many events, stiff steps or modes stop the run (``success`` False, the message
+        names the limit). Event sampling beyond ``max_samples`` is thinned to an even
+        grid of ``max_samples`` points, with a warning; the statistics stay exact.
+    progress : callable, optional
+        ``progress(t)``, called now and then with the time reached.
 
     Returns
     -------
@@ -321,14 +359,40 @@ def simulate(spec: ModelSpec, t_end: float, *, overrides: Mapping[str, float] | 
     validate(spec, dict(zip(rt.parameter_names, p.tolist())), switches=rt.switch_settings(p),
              initial=x0[:rt.n], state_names=rt.state_names, t_end=t_end, window=window)
     win = (0.0, t_end) if window is None else (float(window[0]), float(window[1]))
-    run = _Run(spec, rt, p, signals)
+    limits = limits or Limits()
+    settings = rt.switch_settings(p)
+    n_samples = _sample_count(0.0, t_end, samples, dt)
+    check_run(limits, settings, t_end=t_end, n_samples=n_samples)
+    run = _Run(spec, rt, p, signals, limits)
     t_eval = _sample_times(0.0, t_end, samples, dt)
     derived0, loaded0 = rt.n_derived, rt.n_loaded
-    out = run.solve((0.0, t_end), x0, t_eval=t_eval, window=win, engine=solver, method=method,
-                    rtol=rtol, atol=atol, max_step=max_step)
-    return _result(run, out, win, t_end, t_eval is None, compiled.compile_seconds,
+    thin = t_eval is None and 2 * predicted_intervals(settings, t_end) > limits.max_samples
+    if thin:
+        t_eval = _thinned(t_end, limits)
+    opts = dict(window=win, engine=solver, method=method, rtol=rtol, atol=atol,
+                max_step=max_step, progress=progress)
+    try:
+        out = run.solve((0.0, t_end), x0, t_eval=t_eval, **opts)
+    except solvers.SampleBudgetError:
+        thin, t_eval = True, _thinned(t_end, limits)
+        out = run.solve((0.0, t_end), x0, t_eval=t_eval, **opts)
+    if solver == "exact" and not out.success and \
+            out.message.startswith("exact engine not applicable"):
+        raise ModelError(f"solver 'exact' (--solver exact) needs every mode to be affine: "
+                         f"{out.message.split(': ', 1)[1]}; the model has a nonlinear law "
+                         "or modulus, so use solver 'auto' or 'stiff'",
+                         source=spec.source_of(None))
+    return _result(run, out, win, t_end, t_eval is None and not thin, compiled.compile_seconds,
                    rt.n_derived - derived0, rt.n_loaded - loaded0,
                    dict(solver=solver, method=method, rtol=rtol, atol=atol, max_step=max_step))
+
+
+def _thinned(t_end, limits):
+    warnings.warn(f"sampling every event would take more than {limits.max_samples} samples: "
+                  f"sampled on an even grid of {limits.max_samples} points instead (the "
+                  f"statistics are exact; raise {OPTION['max_samples']} for every event)",
+                  SampleWarning, stacklevel=3)
+    return np.linspace(0.0, t_end, limits.max_samples)
 
 
 def _result(run, out, win, t_end, events_sampling, compile_seconds, n_derived, n_loaded,

@@ -45,12 +45,12 @@ import sympy as sp
 
 from .causality import StorageCausality, assign_causality, source_fixed_storages
 from .elements import Role
-from .equations import T, _Names, _parameters, derive_mode, signal_names, sym
+from .equations import InverseLaw, T, _Names, _parameters, _slope, derive_mode, signal_names, sym
 from .errors import CausalityConflict, DerivationError, ModelError, ModelErrors
 from .expr import parse_expression
 from .graph import build_graph, state_name
 from .model import ModelSpec
-from .numcode import function_source
+from .numcode import HELPERS, function_source
 from .runtime import INVERSE_PROBES
 
 __all__ = ["SymbolicModel", "order_derived"]
@@ -281,7 +281,34 @@ class SymbolicModel:
         energy = sum((e for _, e, _ in eq.energy_functions.values()), sp.Integer(0))
         fn("energy", (x, u, ps), energy.xreplace(slaved), cse=False)
         meta["checks"] = self._checks(eq, fn, constant, u, ps)
-        return {name: function_source(name, *spec) for name, spec in funcs.items()}, meta
+        meta["inverse_laws"] = self._inverse_laws(funcs)
+        sources = {name: function_source(name, *spec) for name, spec in funcs.items()}
+        return _helpers_once(sources), meta
+
+    def _inverse_laws(self, funcs):
+        """``[index, element, variable, given]`` of every law the mode's code inverts
+        numerically (:class:`~bondgraph.equations.InverseLaw`), for the runtime's reports:
+        generated code names an element by its index only."""
+        found = {}
+        for _, expr, _ in funcs.values():
+            stack = [expr]
+            while stack:
+                e = stack.pop()
+                if isinstance(e, (list, tuple)):
+                    stack.extend(e)
+                elif isinstance(e, sp.MatrixBase):
+                    stack.extend(list(e))
+                elif isinstance(e, sp.Basic):
+                    for node in e.atoms(InverseLaw):
+                        found[node.index] = node
+        out = []
+        for k in sorted(found):
+            node = found[k]
+            el = self.spec.elements[k]
+            var = str(node.law[0].name)
+            given = {"C": "e", "I": "f"}.get(el.type) or ("e" if var == "f" else "f")
+            out.append([k, node.element, var, given])
+        return out
 
     def _guards(self, key, eq, x, zero, constant, fn, args, u, ps):
         guards = []
@@ -330,6 +357,17 @@ class SymbolicModel:
                 if not all(constant(e) for e in (sol.xreplace({y: 0}), g.xreplace({var: 0}))):
                     continue
                 expr = [g.xreplace({var: sol.xreplace({y: v})}) - v for v in INVERSE_PROBES]
+            elif c.kind == "monotone":
+                g, var = c.expr
+                slope = _slope(g, var)
+                if not constant(slope.xreplace({var: 0})) or slope.has(T):
+                    continue
+                with sp.evaluate(False):      # sqrt(-0.23) is NaN in the code, not complex
+                    expr = [slope.xreplace({var: sp.Float(v)}) for v in INVERSE_PROBES]
+            elif c.kind == "solution":
+                if not all(constant(e) for e in c.expr):
+                    continue
+                expr = list(c.expr)
             else:
                 expr = c.expr
                 parts = list(expr) if isinstance(expr, sp.MatrixBase) else [expr]
@@ -339,6 +377,20 @@ class SymbolicModel:
             fn(f"check{k}", (u, ps), expr, cse=False)
             out.append([c.kind, c.element, c.what])
         return out
+
+
+def _helpers_once(sources):
+    """A mode's sources with each helper of :data:`~bondgraph.numcode.HELPERS` kept in the
+    first function that calls it only: they are compiled into one namespace."""
+    for text in HELPERS.values():
+        head = text + "\n\n"
+        first = True
+        for name, src in sources.items():
+            if head in src:
+                if not first:
+                    sources[name] = src.replace(head, "", 1)
+                first = False
+    return sources
 
 
 def _quadratic_coefficients(g, x, zero, constant, n):

@@ -26,8 +26,18 @@ import math
 from .elements import ELEMENT_TYPES, Role
 from .errors import ModelError, ModelErrors
 from .model import ModelSpec
+from .units import infer_units
 
-__all__ = ["validate", "efficiency_errors"]
+__all__ = ["validate", "efficiency_errors", "element_value_errors"]
+
+# (field, test, what is required): a linear element's value at the run's numbers
+_SIGN_RULES = {
+    "I": ("value", lambda v, neg: v > 0 or (neg and v < 0), "> 0"),
+    "C": ("value", lambda v, neg: v > 0 or (neg and v < 0), "> 0"),
+    "R": ("value", lambda v, neg: v >= 0 or neg, ">= 0"),
+    "TF": ("modulus", lambda v, neg: v != 0, "non-zero"),
+    "GY": ("modulus", lambda v, neg: v != 0, "non-zero"),
+}
 
 
 def validate(spec: ModelSpec, values: dict, *, switches=(), initial=None, state_names=(),
@@ -64,6 +74,8 @@ def validate(spec: ModelSpec, values: dict, *, switches=(), initial=None, state_
         if not math.isfinite(v):
             errors.append(ModelError(f"the initial value of state '{name}' is not finite "
                                      f"({v})", source=spec.source_of(name), element=name))
+    errors += element_value_errors(spec, values)
+    errors += list(infer_units(spec).errors)      # also on a warm cache (no build_graph)
     errors += efficiency_errors(spec)
     if t_end is not None and not (math.isfinite(t_end) and t_end > 0):
         errors.append(ModelError(f"the end time must be finite and > 0, got {t_end:g}",
@@ -79,6 +91,37 @@ def validate(spec: ModelSpec, values: dict, *, switches=(), initial=None, state_
                                      f"t_end (within {span})", source=spec.source_of(None)))
     if errors:
         raise ModelErrors(errors)
+
+
+def element_value_errors(spec, values) -> list:
+    """Linear storages at or below zero, negative resistances and zero transformer or
+    gyrator moduli, at the run's numbers. ``allow_negative: true`` on an element (an
+    active element, a negative-impedance converter) lets its value be negative; zero
+    stays refused for a storage (it would divide by zero) and for a modulus.
+
+    Only values that are a parameter (or a bare number) are judged here; an expression
+    value is judged where the causality divides by it
+    (:meth:`bondgraph.runtime.Runtime.check_mode`).
+    """
+    out = []
+    for el in spec.elements:
+        rule = _SIGN_RULES.get(el.type)
+        if rule is None:
+            continue
+        field, ok, need = rule
+        text = getattr(el, field)
+        v = values.get(text) if isinstance(text, str) else None
+        if v is None or not math.isfinite(v):
+            continue
+        negative = bool(getattr(el, "allow_negative", False))
+        if not ok(v, negative):
+            what = {"value": "value", "modulus": "modulus"}[field]
+            hint = "" if field == "modulus" or v == 0 else \
+                " (an active element may opt in with 'allow_negative: true')"
+            named = f" '{text}'" if text != f"{el.name}_{field}" else ""
+            out.append(ModelError(f"{el.type} {what}{named} = {v:g} must be {need}{hint}",
+                                  source=el.source, element=el.name))
+    return out
 
 
 def efficiency_errors(spec) -> list:

@@ -1,8 +1,16 @@
-"""Read and write model files (YAML), keeping the line of every item.
+"""Read model files (YAML), keeping the line of every item.
 
-The file is untrusted: it is composed with PyYAML's *safe* loader into nodes
-(never constructed into arbitrary objects), and quantities stay strings until
-:mod:`bondgraph.expr` parses them.
+The file is untrusted. It is read with a bounded read (regular files only, at most
+:data:`MAX_FILE_BYTES`), decoded as UTF-8, parsed by PyYAML's *safe* parser into events
+and composed here into plain nodes, without recursion: no anchors, aliases or tags, at
+most :data:`MAX_NESTING` levels, one document. Nothing is ever constructed into an
+object, and quantities stay strings until :mod:`bondgraph.expr` parses them. Every key
+is checked against the format (``docs/model-format.md``): an unknown key is an error
+with a "did you mean", a duplicate key is an error.
+
+Errors in the file's text (encoding, YAML syntax, a duplicate key, an anchor, an alias,
+a tag, too deep a nesting) are located as ``file:line:column``. Errors in its content
+are located as every later stage locates them, ``file:line: element 'name': ...``.
 
 Format (version 1)::
 
@@ -16,6 +24,10 @@ Format (version 1)::
       loop: {type: "1"}
     bonds: [V -> loop, loop -> R, loop -> L]
 
+Device shorthands (``type: diode``, ``type: mosfet``) are expanded here into the
+primitives (switched 1-junctions, diode switches, resistors and their bonds); see
+:func:`expand_diode` and :func:`expand_mosfet`.
+
 Examples
 --------
 >>> spec = loads("bondgraph: 1\\nname: r\\nparameters: {R: 2}\\n"
@@ -23,10 +35,20 @@ Examples
 ...              "bonds: [S -> R]\\n", file="r.yaml")
 >>> spec.bonds[0].tail, spec.bonds[0].source.line
 ('S', 5)
+>>> loads("bondgraph: 1\\nname: r\\nname: s\\n", file="r.yaml")
+Traceback (most recent call last):
+...
+bondgraph.errors.ModelErrors: 1 problem in the model:
+  r.yaml:3:1: duplicate key 'name' (first at line 2)
 """
 from __future__ import annotations
 
+import codecs
+import difflib
+import math
 import os
+import re
+import stat
 
 import yaml
 
@@ -34,83 +56,514 @@ from .errors import ModelError, ModelErrors, Source
 from .model import (BondSpec, EfficiencySpec, ElementSpec, ModelSpec, ParameterSpec, SignalSpec,
                     SwitchSpec, parse_bond_text)
 
-__all__ = ["load", "loads", "FORMAT_VERSION"]
+__all__ = ["load", "loads", "FORMAT_VERSION", "MAX_FILE_BYTES", "MAX_NESTING", "GROUND",
+           "TOP_KEYS", "PARAMETER_KEYS", "SIGNAL_KEYS", "ELEMENT_KEYS", "SWITCH_KEYS",
+           "EFFICIENCY_KEYS", "BOND_KEYS", "DEVICE_KEYS", "DEVICE_TYPES", "expand_diode",
+           "expand_mosfet", "diode_resistor_name", "mosfet_resistor_name", "body_diode_name"]
 
 FORMAT_VERSION = 1
-# libyaml's safe loader when PyYAML has it (a 300-line model composes in 4 ms instead of 45):
-# both build plain nodes only, with the same marks
+#: A model file larger than this is refused before it is read (bytes).
+MAX_FILE_BYTES = 5 * 1024 * 1024
+#: Collections nested deeper than this are refused (the format needs 4).
+MAX_NESTING = 16
+#: The limits of :mod:`bondgraph.expr` (``MAX_LENGTH``, ``MAX_DEPTH``), checked here before
+#: any text reaches it, so that the message is short and located. (Not imported: expr
+#: imports sympy, which the warm path never loads; a test keeps them equal.)
+MAX_EXPRESSION_LENGTH = 10_000
+MAX_EXPRESSION_DEPTH = 100
+#: A device terminal named ``ground`` is the circuit's reference: no bond is made to it.
+GROUND = "ground"
+
+# libyaml's parser when PyYAML has it (a 300-line model parses in a few ms instead of 40);
+# both give the same events, with the same marks
 _SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-_TOP = {"bondgraph", "name", "description", "parameters", "signals", "elements",
-        "bonds", "switches", "efficiency"}
-_ELEMENT_KEYS = {"type", "value", "law", "modulus", "initial", "switch", "description",
-                 "state"}
+
+# -- the keys of the format, section by section (docs/model-format.md documents each one;
+#    tests/test_loader.py checks that it does)
+TOP_KEYS = ("bondgraph", "name", "description", "parameters", "signals", "switches",
+            "efficiency", "elements", "bonds")
+PARAMETER_KEYS = ("value", "unit", "description")
+SIGNAL_KEYS = ("integral_of", "initial", "description")
+ELEMENT_KEYS = ("type", "value", "law", "modulus", "initial", "switch", "state",
+                "allow_negative", "description")
+SWITCH_KEYS = {
+    "pwm": ("kind", "frequency", "duty", "phase", "description"),
+    "table": ("kind", "times", "states", "description"),
+    "diode": ("kind", "description"),
+}
+EFFICIENCY_KEYS = ("stored_in", "supplied_by", "through")
+BOND_KEYS = ("name", "from", "to", "bond")
+DEVICE_KEYS = {
+    "diode": ("type", "anode", "cathode", "V_f", "R_d", "resistor", "description"),
+    "mosfet": ("type", "drain", "source", "gate", "R_on", "V_f", "R_d", "resistor",
+               "body_diode", "description"),
+}
+DEVICE_TYPES = tuple(DEVICE_KEYS)
+_DEVICE_REQUIRED = {"diode": ("anode", "cathode", "V_f", "R_d"),
+                    "mosfet": ("drain", "source", "gate", "R_on")}
+_DEVICE_NAMES = ("anode", "cathode", "drain", "source", "gate", "resistor", "body_diode")
 _QUANTITY_KEYS = ("value", "law", "modulus", "initial")
 
+# the characters YAML admits in a stream (PyYAML's Reader refuses the others)
+_NON_PRINTABLE = re.compile("[^\x09\x0A\x0D\x20-\x7E\x85\xA0-\uD7FF\uE000-\uFFFD"
+                            "\U00010000-\U0010FFFF]")
+# "1.6 ohm": a number, white space, and a unit (a text that starts with a letter): never a
+# valid expression (the grammar has no implicit product), so it is read as {value, unit}
+_VALUE_UNIT = re.compile(r"\s*([-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?)\s+([A-Za-z].*?)\s*\Z",
+                         re.DOTALL)
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+_UNSIGNED_NUMBER = re.compile(r"(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?\Z")
+_SIGN_RUN = re.compile(r"(?:[-+]\s*){%d}" % (MAX_EXPRESSION_DEPTH + 1))
+_FILE_KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+               (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+               (stat.S_ISSOCK, "a socket"))
 
+
+# == reading the bytes ==========================================================================
 def load(path: str | os.PathLike) -> ModelSpec:
     """Load a model file.
+
+    Only a regular file is read (never a directory, a FIFO or a device such as
+    ``/dev/zero``), and at most :data:`MAX_FILE_BYTES` of it; it must be UTF-8 text.
 
     Raises
     ------
     ModelError
-        With file and line, for unreadable files, bad YAML or bad structure.
+        With file and line (and column, for a problem in the text), for an unreadable
+        file, bad YAML or bad structure.
     """
     path = os.fspath(path)
+    return loads(_read(path), file=path)
+
+
+def _read(path: str) -> bytes:
     try:
-        with open(path, encoding="utf-8") as fh:
-            text = fh.read()
+        kind = _special(os.stat(path).st_mode)
     except OSError as exc:
         raise ModelError(f"cannot read model file: {exc.strerror}", source=Source(path)) from None
-    return loads(text, file=path)
-
-
-def loads(text: str, file: str = "<string>") -> ModelSpec:
-    """Parse model-file text; see :func:`load`."""
+    if kind:
+        raise ModelError(f"cannot read model file: it is {kind}, not a regular file",
+                         source=Source(path))
+    # non-blocking, and checked again on the open descriptor: a FIFO swapped in after the
+    # stat still cannot block, and the read is bounded whatever the file turns out to be
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) | \
+        getattr(os, "O_BINARY", 0)
     try:
-        root = yaml.compose(text, Loader=_SAFE_LOADER)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = mark.line + 1 if mark is not None else None
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise ModelError(f"invalid YAML: {problem}", source=Source(file, line)) from None
-    reader = _Reader(file)
-    return reader.model(root)
+        fd = os.open(path, flags)
+    except OSError as exc:
+        raise ModelError(f"cannot read model file: {exc.strerror}", source=Source(path)) from None
+    try:
+        st = os.fstat(fd)
+        kind = _special(st.st_mode)
+        if kind:
+            raise ModelError(f"cannot read model file: it is {kind}, not a regular file",
+                             source=Source(path))
+        if st.st_size > MAX_FILE_BYTES:
+            raise _too_large(path, st.st_size)
+        chunks, total = [], 0
+        while True:
+            chunk = os.read(fd, min(1 << 20, MAX_FILE_BYTES + 1 - total))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            total += len(chunk)
+            if total > MAX_FILE_BYTES:
+                raise _too_large(path, None)
+        return b"".join(chunks)
+    except OSError as exc:
+        raise ModelError(f"cannot read model file: {exc.strerror}", source=Source(path)) from None
+    finally:
+        os.close(fd)
+
+
+def _special(mode) -> str | None:
+    for test, kind in _FILE_KINDS:
+        if test(mode):
+            return kind
+    return None if stat.S_ISREG(mode) else "a special file"
+
+
+def _too_large(file, size) -> ModelError:
+    got = f"{size} bytes" if size is not None else "more than that"
+    return ModelError(f"model file too large ({got}; the limit is {MAX_FILE_BYTES} bytes)",
+                      source=Source(file))
+
+
+def _where(data: bytes, offset: int) -> tuple[int, int]:
+    """1-based line and column (in characters) of byte ``offset``."""
+    start = data.rfind(b"\n", 0, offset) + 1
+    line = data.count(b"\n", 0, offset) + 1
+    return line, len(data[start:offset].decode("utf-8", "replace")) + 1
+
+
+def _decode(data: bytes, file: str) -> str:
+    for boms, enc in (((codecs.BOM_UTF32_LE, codecs.BOM_UTF32_BE), "UTF-32"),
+                      ((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE), "UTF-16")):
+        if data.startswith(boms):
+            raise ModelError(f"the file is {enc} text (it starts with a {enc} byte-order "
+                             "mark); model files are UTF-8: save it as UTF-8",
+                             source=Source(file, 1, 1))
+    if data.startswith(codecs.BOM_UTF8):
+        data = data[len(codecs.BOM_UTF8):]
+    nul = data.find(b"\0")
+    if nul >= 0:
+        line, col = _where(data, nul)
+        head = data[:4096]
+        if len(head) >= 4 and (head[1::2].count(0) > 0.4 * len(head[1::2]) or
+                               head[0::2].count(0) > 0.4 * len(head[0::2])):
+            what = "looks like UTF-16 text (every other byte is NUL)"
+        else:
+            what = "is a binary file, not text"
+        raise ModelError(f"the file {what}: a NUL byte at line {line}, column {col}; model "
+                         "files are UTF-8 text", source=Source(file, line, col))
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line, col = _where(data, exc.start)
+        byte = data[exc.start]
+        hint = ""
+        try:
+            data.decode("cp1252")
+            hint = " (Latin-1 or Windows-1252 text?)"
+        except UnicodeDecodeError:
+            pass
+        raise ModelError(f"the file is not UTF-8: byte 0x{byte:02x} at line {line}, column "
+                         f"{col} is not valid UTF-8{hint}; save the file as UTF-8",
+                         source=Source(file, line, col)) from None
+
+
+# == YAML text to nodes =========================================================================
+def loads(text: str | bytes, file: str = "<string>") -> ModelSpec:
+    """Parse model-file text (``str``, or UTF-8 ``bytes``); see :func:`load`."""
+    if not isinstance(text, (str, bytes, bytearray)):
+        raise TypeError(f"model text must be str or bytes, not {type(text).__name__}")
+    if isinstance(text, (bytes, bytearray)):
+        if len(text) > MAX_FILE_BYTES:
+            raise _too_large(file, len(text))
+        text = _decode(bytes(text), file)
+    elif len(text) > MAX_FILE_BYTES:
+        raise _too_large(file, None)
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    bad = _NON_PRINTABLE.search(text)
+    if bad:
+        line = text.count("\n", 0, bad.start()) + 1
+        col = bad.start() - (text.rfind("\n", 0, bad.start()) + 1) + 1
+        raise ModelError(f"control character U+{ord(bad.group()):04X} at line {line}, column "
+                         f"{col}: the file is not plain text (a binary file?)",
+                         source=Source(file, line, col))
+    root = compose(text, file)
+    from .units import apply_units
+    return apply_units(_Reader(file).model(root))     # numbers with a unit, in SI
+
+
+def _mark(file, mark) -> Source:
+    return Source(file, mark.line + 1, mark.column + 1)
+
+
+def _tag_text(tag: str) -> str:
+    return "!!" + tag[len("tag:yaml.org,2002:"):] if tag.startswith("tag:yaml.org,2002:") \
+        else tag
+
+
+def compose(text: str, file: str = "<string>"):
+    """The root node of ``text`` (None for an empty file), composed from the parser's
+    events without recursion.
+
+    Refuses, with file, line and column: anchors and aliases (a model never needs them,
+    and a kilobyte of aliases can expand to gigabytes), explicit tags (``!!python/object``
+    and every other), collections nested deeper than :data:`MAX_NESTING`, a second
+    document, and invalid YAML.
+    """
+    resolver = yaml.resolver.Resolver()
+    stack: list = []            # open collections
+    keys: list = []             # for each open mapping, its key awaiting a value
+    root, documents = None, 0
+
+    def fail(message, mark):
+        return ModelError(message, source=_mark(file, mark))
+
+    def add(node):
+        nonlocal root
+        if not stack:
+            root = node
+            return
+        parent = stack[-1]
+        if isinstance(parent, yaml.SequenceNode):
+            parent.value.append(node)
+        elif keys[-1] is None:
+            keys[-1] = node
+        else:
+            parent.value.append((keys[-1], node))
+            keys[-1] = None
+
+    try:
+        for ev in yaml.parse(text, Loader=_SAFE_LOADER):
+            cls = type(ev)
+            if cls is yaml.ScalarEvent or cls is yaml.SequenceStartEvent or \
+                    cls is yaml.MappingStartEvent:
+                if ev.anchor is not None:
+                    raise fail(f"YAML anchors ('&{ev.anchor}') are not allowed in model "
+                               "files (nor aliases: write each value out)", ev.start_mark)
+                if ev.tag is not None and ev.tag != "!":
+                    raise fail(f"YAML tags ('{_tag_text(ev.tag)}') are not allowed in model "
+                               "files: values are plain numbers, names and expressions",
+                               ev.start_mark)
+                if cls is yaml.ScalarEvent:
+                    add(yaml.ScalarNode(resolver.resolve(yaml.ScalarNode, ev.value, ev.implicit),
+                                        ev.value, ev.start_mark, ev.end_mark, style=ev.style))
+                    continue
+                if len(stack) >= MAX_NESTING:
+                    raise fail(f"YAML nested too deeply (more than {MAX_NESTING} levels)",
+                               ev.start_mark)
+                node_cls = yaml.SequenceNode if cls is yaml.SequenceStartEvent \
+                    else yaml.MappingNode
+                node = node_cls(resolver.resolve(node_cls, None, ev.implicit), [],
+                                ev.start_mark, ev.end_mark, flow_style=ev.flow_style)
+                add(node)
+                stack.append(node)
+                if node_cls is yaml.MappingNode:
+                    keys.append(None)
+            elif cls is yaml.SequenceEndEvent or cls is yaml.MappingEndEvent:
+                node = stack.pop()
+                node.end_mark = ev.end_mark
+                if isinstance(node, yaml.MappingNode):
+                    keys.pop()
+            elif cls is yaml.AliasEvent:
+                raise fail(f"YAML aliases ('*{ev.anchor}') are not allowed in model files "
+                           "(nor anchors: write each value out)", ev.start_mark)
+            elif cls is yaml.DocumentStartEvent:
+                documents += 1
+                if documents > 1:
+                    raise fail("a model file holds one YAML document; this is a second one",
+                               ev.start_mark)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        problem = exc.problem or exc.context or "invalid YAML"
+        # libyaml scans a flow collection ahead, and gives up at 1000 levels before the
+        # events reach the check above
+        message = f"YAML nested too deeply (more than {MAX_NESTING} levels)" \
+            if "maximum nesting depth" in problem else f"invalid YAML: {problem}"
+        raise ModelError(message,
+                         source=_mark(file, mark) if mark is not None else Source(file)) from None
+    except yaml.YAMLError as exc:            # the reader's errors carry no mark
+        raise ModelError(f"invalid YAML: {exc}", source=Source(file)) from None
+    return root
+
+
+# == nodes to a ModelSpec =======================================================================
+def _shown(node) -> str:
+    if isinstance(node, yaml.SequenceNode):
+        return "a list"
+    if isinstance(node, yaml.MappingNode):
+        return "a mapping"
+    v = node.value
+    return f"'{v[:40]}...'" if len(v) > 40 else f"'{v}'"
+
+
+def _suggest(key: str, allowed) -> str:
+    close = difflib.get_close_matches(key, list(allowed), n=1, cutoff=0.6)
+    hint = f"did you mean '{close[0]}'? " if close else ""
+    return f" ({hint}expected one of: {', '.join(allowed)})"
+
+
+def _wrap(text: str) -> str:
+    """``text`` as a factor of a product: as it is when it is a name or a number."""
+    return text if _IDENT.match(text) or _UNSIGNED_NUMBER.match(text) else f"({text})"
+
+
+def diode_resistor_name(name: str) -> str:
+    """The resistor of diode ``name``: ``Rd`` and the name without a leading ``D``
+    (``D3`` -> ``Rd3``, ``DQ1`` -> ``RdQ1``, ``X`` -> ``RdX``)."""
+    return "Rd" + (name[1:] if len(name) > 1 and name[0] == "D" else name)
+
+
+def mosfet_resistor_name(name: str) -> str:
+    """The channel resistor of MOSFET ``name``: ``Ron`` and the name without a leading
+    ``Q`` or ``M`` (``Q1`` -> ``Ron1``, ``HS`` -> ``RonHS``)."""
+    return "Ron" + (name[1:] if len(name) > 1 and name[0] in "QM" else name)
+
+
+def body_diode_name(name: str) -> str:
+    """The body diode of MOSFET ``name``: ``D`` and the name (``Q1`` -> ``DQ1``; its
+    resistor is then ``RdQ1``)."""
+    return "D" + name
+
+
+def expand_diode(name, anode, cathode, V_f, R_d, *, resistor=None, where=Source()):
+    """The primitives of a diode: ``(elements, switches, bonds)``.
+
+    A 1-junction ``name`` switched by a diode switch ``name`` (it conducts along its
+    bonds' direction, anode to cathode), and a resistor (default
+    :func:`diode_resistor_name`) with the law ``e = V_f + R_d*f``. Its bonds, in this
+    order: ``anode -> name``, ``name -> cathode`` (none to a terminal that is
+    :data:`GROUND`), ``name -> resistor``. Bonds are ``(tail, head)`` pairs.
+
+    >>> els, sws, bonds = expand_diode("D3", "A", "rail", "V_f", "R_d")
+    >>> [(e.name, e.type, e.switch, e.law) for e in els]
+    [('D3', '1', 'D3', None), ('Rd3', 'R', None, 'e = V_f + R_d*f')]
+    >>> [(w.name, w.kind) for w in sws], bonds
+    ([('D3', 'diode')], [('A', 'D3'), ('D3', 'rail'), ('D3', 'Rd3')])
+    """
+    r = resistor or diode_resistor_name(name)
+    elements = [ElementSpec(name, "1", switch=name, source=where),
+                ElementSpec(r, "R", law=f"e = {_wrap(V_f)} + {_wrap(R_d)}*f", source=where)]
+    bonds = ([(anode, name)] if anode != GROUND else []) + \
+        ([(name, cathode)] if cathode != GROUND else []) + [(name, r)]
+    return elements, [SwitchSpec(name, "diode", (), where)], bonds
+
+
+def expand_mosfet(name, drain, source, gate, R_on, V_f=None, R_d=None, *, resistor=None,
+                  body_diode=None, where=Source()):
+    """The primitives of a MOSFET with (when ``V_f`` and ``R_d`` are given) its body diode.
+
+    The channel: a 1-junction ``name`` switched by the switch ``gate`` (a pwm or table
+    switch of the model), with a resistor of value ``R_on`` (default
+    :func:`mosfet_resistor_name`); its bonds ``drain -> name``, ``name -> source``
+    (none to :data:`GROUND`), ``name -> resistor``. Then the body diode, a diode (see
+    :func:`expand_diode`) from source to drain named :func:`body_diode_name`.
+
+    >>> els, sws, bonds = expand_mosfet("Q1", "A", "ground", "Q", "R_on", "V_f", "R_d")
+    >>> [e.name for e in els], [w.name for w in sws]
+    (['Q1', 'Ron1', 'DQ1', 'RdQ1'], ['DQ1'])
+    >>> bonds
+    [('A', 'Q1'), ('Q1', 'Ron1'), ('DQ1', 'A'), ('DQ1', 'RdQ1')]
+    """
+    r = resistor or mosfet_resistor_name(name)
+    elements = [ElementSpec(name, "1", switch=gate, source=where),
+                ElementSpec(r, "R", value=R_on, source=where)]
+    bonds = ([(drain, name)] if drain != GROUND else []) + \
+        ([(name, source)] if source != GROUND else []) + [(name, r)]
+    switches = []
+    if V_f is not None:
+        d_els, switches, d_bonds = expand_diode(body_diode or body_diode_name(name),
+                                                source, drain, V_f, R_d, where=where)
+        elements += d_els
+        bonds += d_bonds
+    return elements, switches, bonds
 
 
 class _Reader:
     def __init__(self, file: str):
         self.file = file
         self.errors: list[ModelError] = []
+        self.params: dict[str, ParameterSpec] = {}
+        self.device_switches: list[SwitchSpec] = []
+        #: device name -> the bonds it makes, as (tail, head, source); a MOSFET's body
+        #: diode is a device of its own
+        self.device_bonds: dict[str, list[tuple[str, str, Source]]] = {}
+        #: MOSFET -> its body diode, whose bonds follow its own unless the list names it
+        self.body_diodes: dict[str, str] = {}
 
+    # -- locating ---------------------------------------------------------------------------
     def src(self, node) -> Source:
+        """An item's location as every stage reports it: file and line."""
         return Source(self.file, node.start_mark.line + 1 if node is not None else None)
+
+    def at(self, node) -> Source:
+        """A place in the text: file, line and column."""
+        return _mark(self.file, node.start_mark)
 
     def fail(self, msg, node, element=None):
         self.errors.append(ModelError(msg, source=self.src(node), element=element))
 
-    def mapping(self, node, what):
+    # -- generic readers --------------------------------------------------------------------
+    def mapping(self, node, what, allowed=None, element=None, duplicate=None):
+        """The ``(key, key node, value node)`` of a mapping. A key that is not a plain
+        scalar, a duplicate and (with ``allowed``) an unknown key are errors; a duplicate
+        is dropped, the first kept."""
         if not isinstance(node, yaml.MappingNode):
-            self.fail(f"{what} must be a mapping", node)
+            got = "empty" if _null(node) else f"{_shown(node)}"
+            self.fail(f"{what} must be a mapping ({{key: value, ...}}), got {got}", node,
+                      element)
             return []
-        out = []
+        out, seen = [], {}
         for k, v in node.value:
             if not isinstance(k, yaml.ScalarNode):
-                self.fail(f"{what}: keys must be plain names", k)
+                self.errors.append(ModelError(f"{what}: a key must be a plain name, not "
+                                              f"{_shown(k)}", source=self.at(k),
+                                              element=element))
+                continue
+            if k.value in seen:
+                if duplicate is not None:
+                    self.errors.append(duplicate(k, seen[k.value]))
+                else:
+                    first = seen[k.value].start_mark
+                    where = f"line {first.line + 1}" if first.line != k.start_mark.line \
+                        else f"column {first.column + 1}"
+                    inside = f" in {what}" if element is None and what != "the model file" \
+                        else ""
+                    self.errors.append(ModelError(
+                        f"duplicate key '{k.value}'{inside} (first at {where})",
+                        source=self.at(k), element=element))
+                continue
+            seen[k.value] = k
+            if allowed is not None and k.value not in allowed:
+                self.fail(f"unknown field '{k.value}'{_suggest(k.value, allowed)}", k, element)
                 continue
             out.append((k.value, k, v))
         return out
 
+    def name(self, node, what, element=None) -> str | None:
+        """A name (of an element, a switch, a bond end...): a non-empty scalar."""
+        if not isinstance(node, yaml.ScalarNode):
+            self.fail(f"{what} must be a name, got {_shown(node)}", node, element)
+            return None
+        if _null(node) or not node.value.strip():
+            self.fail(f"{what} is empty: it must be a name", node, element)
+            return None
+        return node.value
+
+    def text(self, node, what, element=None) -> str | None:
+        """Free text (a description, a unit): a scalar."""
+        if not isinstance(node, yaml.ScalarNode):
+            self.fail(f"{what} must be text, got {_shown(node)}", node, element)
+            return None
+        return "" if _null(node) else node.value
+
     def scalar(self, node, what, element=None):
+        """A number (float) or an expression (str), or None after an error."""
         if not isinstance(node, yaml.ScalarNode):
             self.fail(f"{what} must be a number or an expression string", node, element)
             return None
         if node.tag.endswith(":bool") or node.tag.endswith(":null"):
             self.fail(f"{what}: '{node.value}' is not a number or expression", node, element)
             return None
+        if node.tag.endswith(":float") and node.value.lower().lstrip("+-") in (".inf", ".nan"):
+            self.fail(f"{what}: '{node.value}' is not a finite number", node, element)
+            return None
         try:
-            return float(node.value.replace("_", ""))
+            v = float(node.value.replace("_", ""))
         except ValueError:
-            return node.value
+            return self.expression(node.value, node, what, element)
+        if not math.isfinite(v):
+            self.fail(f"{what}: '{node.value}' is not a finite number", node, element)
+            return None
+        return v
+
+    def expression(self, text, node, what, element):
+        """Expression text, refused (located and short) beyond :mod:`bondgraph.expr`'s
+        limits so that no text deeper or longer than those ever reaches it."""
+        if len(text) > MAX_EXPRESSION_LENGTH:
+            self.fail(f"{what}: expression too long ({len(text)} characters, limit "
+                      f"{MAX_EXPRESSION_LENGTH})", node, element)
+            return None
+        if text.count("(") > MAX_EXPRESSION_DEPTH:
+            depth = 0
+            for col, ch in enumerate(text, start=1):
+                depth += (ch == "(") - (ch == ")")
+                if depth > MAX_EXPRESSION_DEPTH:
+                    self.fail(f"{what}: expression nested too deeply (more than "
+                              f"{MAX_EXPRESSION_DEPTH} parentheses, at column {col} of "
+                              f"'{text[:20]}...')", node, element)
+                    return None
+        run = _SIGN_RUN.search(text)
+        if run:
+            self.fail(f"{what}: expression nested too deeply (more than "
+                      f"{MAX_EXPRESSION_DEPTH} signs in a row, at column {run.start() + 1})",
+                      node, element)
+            return None
+        return text
 
     def boolean(self, node, what, element=None):
         """A YAML boolean (``true``/``false``); anything else is an error."""
@@ -120,6 +573,20 @@ class _Reader:
             return None
         return yaml.constructor.SafeConstructor.bool_values[node.value.lower()]
 
+    def quantity(self, owner, key, vnode):
+        """An element field: an expression, or a bare number that becomes the parameter
+        ``<owner>_<key>``."""
+        v = self.scalar(vnode, f"'{key}'", owner)
+        if isinstance(v, float):
+            pname = f"{owner}_{key}"
+            if pname in self.params:
+                self.fail(f"'{key}: {v:g}' would become parameter '{pname}', which the model "
+                          "already has; name the number as a parameter", vnode, owner)
+            self.params[pname] = ParameterSpec(pname, v, self.src(vnode))
+            return pname
+        return v
+
+    # -- sections ---------------------------------------------------------------------------
     def model(self, root) -> ModelSpec:
         if root is None:
             raise ModelError("empty model file", source=Source(self.file, 1))
@@ -128,174 +595,334 @@ class _Reader:
             raise ModelErrors(self.errors)
         sections = {}
         for key, knode, vnode in top:
-            if key not in _TOP:
-                self.fail(f"unknown top-level key '{key}' (expected one of "
-                          f"{', '.join(sorted(_TOP))})", knode)
+            if key not in TOP_KEYS:
+                close = difflib.get_close_matches(key, TOP_KEYS, n=1, cutoff=0.6)
+                hint = f"did you mean '{close[0]}'? " if close else ""
+                self.fail(f"unknown top-level key '{key}' ({hint}expected one of "
+                          f"{', '.join(sorted(TOP_KEYS))})", knode)
             sections[key] = vnode
         version = sections.get("bondgraph")
         if version is None:
             self.fail(f"missing 'bondgraph: {FORMAT_VERSION}' format version", root)
-        elif version.value != str(FORMAT_VERSION):
-            self.fail(f"unsupported format version '{version.value}' "
+        elif not isinstance(version, yaml.ScalarNode) or version.value != str(FORMAT_VERSION):
+            shown = version.value if isinstance(version, yaml.ScalarNode) else _shown(version)
+            self.fail(f"unsupported format version '{shown}' "
                       f"(this is version {FORMAT_VERSION})", version)
-        name = sections["name"].value if "name" in sections else os.path.basename(self.file)
-        params = self.parameters(sections.get("parameters"))
-        elements = self.elements(sections.get("elements"), params)
+        name = (self.name(sections["name"], "'name'") if "name" in sections else None) \
+            or os.path.basename(self.file)
+        desc = self.text(sections["description"], "'description'") \
+            if "description" in sections else ""
+        self.parameters(sections.get("parameters"))
+        elements = self.elements(sections.get("elements"))
         bonds = self.bonds(sections.get("bonds"))
-        signals = self.signals(sections.get("signals"), params)
+        signals = self.signals(sections.get("signals"))
         switches = self.switches(sections.get("switches"))
-        if self.errors:
-            raise ModelErrors(self.errors)
-        desc = sections["description"].value if "description" in sections else ""
         efficiency = self.efficiency(sections.get("efficiency"))
         if self.errors:
             raise ModelErrors(self.errors)
-        return ModelSpec(str(name), tuple(params.values()), tuple(elements), tuple(bonds),
-                         tuple(signals), tuple(switches), file=self.file, description=str(desc),
-                         efficiency=efficiency)
+        return ModelSpec(str(name), tuple(self.params.values()), tuple(elements), tuple(bonds),
+                         tuple(signals), tuple(switches), file=self.file,
+                         description=desc or "", efficiency=efficiency)
 
     def efficiency(self, node):
         if node is None:
             return None
-        f = {k: v.value for k, _, v in self.mapping(node, "efficiency")
-             if isinstance(v, yaml.ScalarNode)}
-        keys = set(f)
-        if "stored_in" not in keys or len(keys & {"supplied_by", "through"}) != 1 or \
-                keys - {"stored_in", "supplied_by", "through"}:
+        f = {}
+        for k, _, v in self.mapping(node, "efficiency", EFFICIENCY_KEYS):
+            value = self.name(v, f"efficiency: '{k}'")
+            if value is not None:
+                f[k] = value
+        if self.errors:
+            return None
+        if "stored_in" not in f or len(set(f) & {"supplied_by", "through"}) != 1:
             self.fail("efficiency needs 'stored_in: <storage>' and one of "
                       "'supplied_by: <source>' or 'through: <two-port>'", node)
             return None
         return EfficiencySpec(f["stored_in"], f.get("supplied_by"), f.get("through"),
                               self.src(node))
 
-    def parameters(self, node) -> dict:
-        out = {}
+    def parameters(self, node) -> None:
         if node is None:
-            return out
+            return
         for name, knode, vnode in self.mapping(node, "parameters"):
             unit = None
+            what = f"parameter '{name}'"
             if isinstance(vnode, yaml.MappingNode):
-                fields = {k: v for k, _, v in self.mapping(vnode, f"parameter '{name}'")}
-                unit = fields["unit"].value if "unit" in fields else None
+                fields = {k: v for k, _, v in self.mapping(vnode, what, PARAMETER_KEYS,
+                                                             element=name)}
+                if "unit" in fields:
+                    unit = self.text(fields["unit"], f"{what}: 'unit'", name) or None
                 vnode = fields.get("value")
                 if vnode is None:
-                    self.fail(f"parameter '{name}' has no value", knode)
+                    self.fail(f"{what} has no value", knode, name)
                     continue
-            value = self.scalar(vnode, f"parameter '{name}'")
+            elif isinstance(vnode, yaml.ScalarNode) and vnode.tag.endswith(":str") and \
+                    (m := _VALUE_UNIT.match(vnode.value)):
+                # "1.6 ohm": a number and its unit
+                self.params[name] = ParameterSpec(name, float(m.group(1)), self.src(knode),
+                                                  m.group(2))
+                continue
+            value = self.scalar(vnode, what, name)
             if value is None:
                 continue
-            if name in out:
-                self.fail(f"duplicate parameter '{name}'", knode)
-            out[name] = ParameterSpec(name, value, self.src(knode), unit)
-        return out
+            self.params[name] = ParameterSpec(name, value, self.src(knode), unit)
 
-    def _quantity(self, params, owner, key, vnode):
-        v = self.scalar(vnode, f"'{key}'", owner)
-        if isinstance(v, float):
-            pname = f"{owner}_{key}"
-            if pname in params:
-                self.fail(f"'{key}: {v:g}' would become parameter '{pname}', which the model "
-                          "already has; name the number as a parameter", vnode, owner)
-            params[pname] = ParameterSpec(pname, v, self.src(vnode))
-            return pname
-        return v
-
-    def elements(self, node, params) -> list:
+    def elements(self, node) -> list:
         out = []
         if node is None:
             return out
-        seen = {}
-        for name, knode, vnode in self.mapping(node, "elements"):
+
+        def duplicate(k, first):
+            return ModelError(f"duplicate name (first defined at line "
+                              f"{first.start_mark.line + 1})", source=self.src(k),
+                              element=k.value)
+
+        for name, knode, vnode in self.mapping(node, "elements", duplicate=duplicate):
             src = self.src(knode)
-            if name in seen:
-                self.errors.append(ModelError(f"duplicate name (first defined at line "
-                                              f"{seen[name]})", source=src, element=name))
-            seen.setdefault(name, src.line)
-            if isinstance(vnode, yaml.ScalarNode):   # shorthand "j1: '1'"
+            if isinstance(vnode, yaml.ScalarNode) and not _null(vnode):   # "j1: '1'"
                 out.append(ElementSpec(name, vnode.value, source=src))
                 continue
-            fields = {}
-            for key, fk, fv in self.mapping(vnode, f"element '{name}'"):
-                if key not in _ELEMENT_KEYS:
-                    self.fail(f"unknown field '{key}' (expected one of "
-                              f"{', '.join(sorted(_ELEMENT_KEYS))})", fk, name)
-                    continue
-                if key in _QUANTITY_KEYS:
-                    fields[key] = self._quantity(params, name, key, fv)
-                elif key == "type" or key == "switch":
-                    fields[key] = fv.value if isinstance(fv, yaml.ScalarNode) else None
-                elif key == "state":
-                    state = self.boolean(fv, "'state'", name)
-                    if state is not None:
-                        fields[key] = state
-            if "type" not in fields or fields["type"] is None:
+            if _null(vnode):
                 self.fail("missing 'type'", knode, name)
                 continue
-            fields.pop("description", None)
-            out.append(ElementSpec(name, str(fields.pop("type")), source=src, **fields))
+            items = self.mapping(vnode, f"element '{name}'", element=name)
+            if not isinstance(vnode, yaml.MappingNode):
+                continue
+            tnode = next((v for k, _, v in items if k == "type"), None)
+            etype = self.name(tnode, "'type'", name) if tnode is not None else None
+            if tnode is None:
+                self.fail("missing 'type'", knode, name)
+            if etype in DEVICE_KEYS:
+                out += self.device(name, etype, items, src, knode)
+                continue
+            fields = {}
+            for key, fk, fv in items:
+                if key not in ELEMENT_KEYS:
+                    self.fail(f"unknown field '{key}'{_suggest(key, ELEMENT_KEYS)}", fk, name)
+                    continue
+                if key in _QUANTITY_KEYS:
+                    fields[key] = self.quantity(name, key, fv)
+                elif key == "switch":
+                    fields[key] = self.name(fv, "'switch'", name)
+                elif key in ("state", "allow_negative"):
+                    flag = self.boolean(fv, f"'{key}'", name)
+                    if flag is not None:
+                        fields[key] = flag
+                elif key == "description":
+                    self.text(fv, "'description'", name)
+            if etype is None:
+                continue
+            out.append(ElementSpec(name, str(etype), source=src,
+                                   **{k: v for k, v in fields.items() if k != "type"}))
         return out
 
+    def device(self, name, kind, items, src, knode) -> list:
+        """Expand a device shorthand (``type: diode`` or ``type: mosfet``) in place."""
+        allowed = DEVICE_KEYS[kind]
+        f = {}
+        n_err = len(self.errors)
+        for key, fk, fv in items:
+            if key not in allowed:
+                self.fail(f"unknown field '{key}' of a {kind}{_suggest(key, allowed)}", fk, name)
+            elif key in _DEVICE_NAMES:
+                f[key] = self.name(fv, f"'{key}'", name)
+            elif key in ("V_f", "R_d", "R_on"):
+                f[key] = self.quantity(name, key, fv)
+            elif key == "description":
+                self.text(fv, "'description'", name)
+        if len(self.errors) > n_err:      # e.g. 'Vf' for 'V_f': not also "needs 'V_f'"
+            return []
+        missing = [k for k in _DEVICE_REQUIRED[kind] if k not in f]
+        if missing:
+            self.fail(f"a {kind} needs {', '.join(repr(k) for k in missing)}", knode, name)
+            return []
+        if any(v is None for v in f.values()):      # reported by the readers above
+            return []
+        terminals = ("anode", "cathode") if kind == "diode" else ("drain", "source")
+        if all(f[t] == GROUND for t in terminals):
+            self.fail(f"both terminals of the {kind} ({' and '.join(terminals)}) are "
+                      f"'{GROUND}'", knode, name)
+            return []
+        if f.get("gate") == GROUND:
+            self.fail(f"'gate' names a switch (pwm or table), not '{GROUND}'", knode, name)
+            return []
+        if kind == "diode":
+            elements, switches, bonds = expand_diode(name, f["anode"], f["cathode"], f["V_f"],
+                                                     f["R_d"], resistor=f.get("resistor"),
+                                                     where=src)
+        else:
+            if ("V_f" in f) != ("R_d" in f):
+                self.fail("a mosfet's body diode needs both 'V_f' and 'R_d' (give neither "
+                          "for a MOSFET without one)", knode, name)
+                return []
+            if "body_diode" in f and "V_f" not in f:
+                self.fail("'body_diode' names the body diode: give its 'V_f' and 'R_d' too",
+                          knode, name)
+                return []
+            elements, switches, bonds = expand_mosfet(
+                name, f["drain"], f["source"], f["gate"], f["R_on"], f.get("V_f"),
+                f.get("R_d"), resistor=f.get("resistor"), body_diode=f.get("body_diode"),
+                where=src)
+        self.device_switches += switches
+        bonds = [(tail, head, src) for tail, head in bonds]
+        body = switches[0].name if kind == "mosfet" and switches else None
+        if body is not None and body not in self.device_bonds and body != name:
+            # the channel's bonds, then the body diode's: a device of its own in the list
+            n = sum(1 for b in bonds if body not in b[:2])
+            self.device_bonds[name], self.device_bonds[body] = bonds[:n], bonds[n:]
+            self.body_diodes[name] = body
+        else:
+            self.device_bonds[name] = bonds
+        return elements
+
     def bonds(self, node) -> list:
+        """The bonds: ``tail -> head`` text, ``{from:, to:, name:}``, or the name of a device,
+        which stands for the bonds it makes. A MOSFET's body diode is a device of its own:
+        its bonds follow the MOSFET's unless the list names it. The bonds of a device the
+        list does not name follow the list, in the order of the devices. Unnamed bonds are
+        ``b<position>``."""
         out = []
-        if node is None:
-            return out
-        if not isinstance(node, yaml.SequenceNode):
-            self.fail("bonds must be a list of 'tail -> head' entries", node)
-            return out
-        for i, item in enumerate(node.value, start=1):
+        items = []
+        if node is not None:
+            if not isinstance(node, yaml.SequenceNode):
+                self.fail("bonds must be a list of 'tail -> head' entries", node)
+            else:
+                items = node.value
+        placed = {}
+        named = {item.value.strip() for item in items if isinstance(item, yaml.ScalarNode)}
+
+        def add(tail, head, src, name=None):
+            out.append(BondSpec(str(name or f"b{len(out) + 1}"), tail, head, src))
+
+        def place(device, line):
+            placed[device] = line
+            for tail, head, dsrc in self.device_bonds[device]:
+                add(tail, head, dsrc)
+            body = self.body_diodes.get(device)
+            if body is not None and body not in named and body not in placed:
+                place(body, line)          # a MOSFET's body diode follows it, unless named
+
+        for item in items:
             src = self.src(item)
-            name = f"b{i}"
+            name = None
             try:
+                if isinstance(item, yaml.ScalarNode) and item.value.strip() in self.device_bonds:
+                    device = item.value.strip()
+                    if device in placed:
+                        raise ModelError(f"the bonds of device '{device}' are already placed "
+                                         f"(at line {placed[device]})", source=src,
+                                         element=device)
+                    place(device, src.line)
+                    continue
                 if isinstance(item, yaml.ScalarNode):
                     tail, head = parse_bond_text(item.value, src)
                 elif isinstance(item, yaml.MappingNode):
-                    f = {k: v.value for k, _, v in self.mapping(item, "bond")
-                         if isinstance(v, yaml.ScalarNode)}
-                    name = f.get("name", name)
-                    if "from" in f and "to" in f:
+                    n_err = len(self.errors)
+                    f = {k: self.name(v, f"bond: '{k}'") for k, _, v in
+                         self.mapping(item, "bond", BOND_KEYS)}
+                    if len(self.errors) > n_err:
+                        out.append(None)
+                        continue
+                    name = f.get("name")
+                    if "from" in f and "to" in f and "bond" not in f:
                         tail, head = f["from"], f["to"]
-                    elif "bond" in f:
+                    elif "bond" in f and "from" not in f and "to" not in f:
                         tail, head = parse_bond_text(f["bond"], src)
                     else:
-                        raise ModelError("bond needs 'from' and 'to'", source=src)
+                        raise ModelError("bond needs 'from' and 'to' (or 'bond: tail -> "
+                                         "head')", source=src)
                 else:
-                    raise ModelError("bond must be 'tail -> head'", source=src)
+                    raise ModelError(f"bond must be 'tail -> head', got {_shown(item)}",
+                                     source=src)
             except ModelError as exc:
                 self.errors.append(exc)
+                out.append(None)            # keeps the positions (and names) of the others
                 continue
-            out.append(BondSpec(str(name), tail, head, src))
-        return out
+            add(tail, head, src, name)
+        for device in self.device_bonds:
+            if device not in placed:
+                place(device, None)
+        return [b for b in out if b is not None]
 
-    def signals(self, node, params) -> list:
+    def signals(self, node) -> list:
         out = []
         if node is None:
             return out
         for name, knode, vnode in self.mapping(node, "signals"):
-            fields = {k: v for k, _, v in self.mapping(vnode, f"signal '{name}'")}
+            n_err = len(self.errors)
+            fields = {k: v for k, _, v in self.mapping(vnode, f"signal '{name}'", SIGNAL_KEYS,
+                                                       element=name)}
+            if not isinstance(vnode, yaml.MappingNode) or len(self.errors) > n_err:
+                continue
             if "integral_of" not in fields:
                 self.fail("signal needs 'integral_of: <junction or element>'", knode, name)
                 continue
-            initial = (self._quantity(params, name, "initial", fields["initial"])
+            target = self.name(fields["integral_of"], "'integral_of'", name)
+            initial = (self.quantity(name, "initial", fields["initial"])
                        if "initial" in fields else None)
-            out.append(SignalSpec(name, fields["integral_of"].value, initial, self.src(knode)))
+            if "description" in fields:
+                self.text(fields["description"], "'description'", name)
+            if target is not None:
+                out.append(SignalSpec(name, target, initial, self.src(knode)))
         return out
 
     def switches(self, node) -> list:
         out = []
-        if node is None:
-            return out
-        for name, knode, vnode in self.mapping(node, "switches"):
-            opts = {}
-            for k, _, v in self.mapping(vnode, f"switch '{name}'"):
-                if isinstance(v, yaml.SequenceNode):
-                    opts[k] = tuple(self.scalar(x, k, name) for x in v.value)
-                else:
-                    opts[k] = self.scalar(v, k, name)
-            kind = opts.pop("kind", None)
-            if kind is None:
+        for name, knode, vnode in (self.mapping(node, "switches") if node is not None else []):
+            items = self.mapping(vnode, f"switch '{name}'", element=name)
+            if not isinstance(vnode, yaml.MappingNode):
+                continue
+            knd = next((v for k, _, v in items if k == "kind"), None)
+            if knd is None:
                 self.fail("switch needs 'kind' (pwm, table or diode)", knode, name)
                 continue
-            out.append(SwitchSpec(name, str(kind), tuple(sorted(opts.items())),
-                                  self.src(knode)))
+            kind = self.name(knd, "'kind'", name)
+            if kind is None:
+                continue
+            if kind not in SWITCH_KEYS:
+                close = difflib.get_close_matches(kind, list(SWITCH_KEYS), n=1, cutoff=0.6)
+                hint = f"did you mean '{close[0]}'? " if close else ""
+                self.fail(f"unknown switch kind '{kind}' ({hint}known: "
+                          f"{', '.join(SWITCH_KEYS)})", knd, name)
+                continue
+            allowed = SWITCH_KEYS[kind]
+            opts = {}
+            for k, fk, v in items:
+                if k not in allowed:
+                    self.fail(f"unknown field '{k}' of a {kind} switch{_suggest(k, allowed)}",
+                              fk, name)
+                elif k in ("times", "states"):
+                    if not isinstance(v, yaml.SequenceNode):
+                        self.fail(f"'{k}' must be a list of numbers or expressions, got "
+                                  f"{_shown(v)}", v, name)
+                        continue
+                    opts[k] = tuple(self.scalar(x, f"'{k}'", name) for x in v.value)
+                elif k in ("frequency", "duty", "phase"):
+                    opts[k] = self.scalar(v, f"'{k}'", name)
+                elif k == "description":
+                    self.text(v, "'description'", name)
+            if kind == "pwm" and "frequency" not in opts:
+                self.fail("pwm switch needs 'frequency'", knode, name)
+            if kind == "table":
+                if "times" not in opts or "states" not in opts:
+                    self.fail("table switch needs 'times' and 'states'", knode, name)
+                elif len(opts["times"]) != len(opts["states"]):
+                    self.fail(f"table switch needs 'times' and 'states' of equal length "
+                              f"(got {len(opts['times'])} and {len(opts['states'])})",
+                              knode, name)
+            out.append(SwitchSpec(name, kind, tuple(sorted(opts.items())), self.src(knode)))
+        # the diode switches of the devices follow, in the order of the devices
+        names = {w.name: w for w in out}
+        for w in self.device_switches:
+            if w.name in names:
+                self.errors.append(ModelError(
+                    f"the diode switch '{w.name}' of a device clashes with switch '{w.name}' "
+                    f"(at {names[w.name].source})", source=w.source, element=w.name))
+                continue
+            names[w.name] = w
+            out.append(w)
         return out
 
+
+def _null(node) -> bool:
+    return node is None or (isinstance(node, yaml.ScalarNode) and node.tag.endswith(":null"))

@@ -1,15 +1,13 @@
 # Tucker & Fite (2010), Fig. 6 on the dynamometer: the reduced knee (Fig. 4) at a fixed
 # knee angle theta_k, driven at an imposed knee speed omega_k, braked by PWM through half
-# of an H-bridge into an ultracapacitor.
-#
-# Circuit: the motor (back-EMF keq*omega_k, Rm, Lm) between terminals A and B, current
-# positive out of A. Low-side MOSFETs Q1 (A-GND) and Q2 (B-GND) on one PWM command, each
-# its channel (R_on) with its body diode (GND -> drain) in parallel. The other half-bridge's
-# body diodes D3 (A -> rail) and D4 (B -> rail). The ultracapacitor Cuc on the rail.
-# Diodes: ideal switch + forward drop V_f + on-resistance R_d (law e = V_f + R_d*f).
-# R_leak: the off-state leakage of the bridge (MOSFET/diode off resistance, as in the ngspice
-# reference netlist), from each motor terminal to ground. Without it the terminals float when
-# every switch is off, and their voltage (hence the diode guards) would be undetermined.
+# of an H-bridge into an ultracapacitor Cuc on the rail. The motor (back-EMF keq*omega_k,
+# Rm, Lm) is between terminals A and B, current positive out of A. Low-side MOSFETs Q1, Q2
+# on one PWM command Q, each with its body diode (DQ1, DQ2); the other half-bridge's body
+# diodes D3, D4 to the rail. A diode: ideal switch, forward drop V_f, on-resistance R_d.
+# The devices expand to primitives (docs/model-format.md), written out in
+# tests/reference/pwm_braking_primitives.yaml.
+# R_leak: the bridge's off-state leakage (as in the ngspice reference netlist), from each
+# motor terminal to ground: without it the terminals float when every switch is off.
 # Values not given by the paper (chosen, and overridable): R_on, V_f, R_d, C_uc, V_uc0, R_leak.
 bondgraph: 1
 name: pwm_braking
@@ -50,10 +48,6 @@ parameters:
   keq: kt / (kl*k_theta)
 switches:
   Q: {kind: pwm, frequency: f_pwm, duty: duty, phase: 0}
-  DQ1: {kind: diode}
-  DQ2: {kind: diode}
-  D3: {kind: diode}
-  D4: {kind: diode}
 efficiency: {stored_in: Cuc, supplied_by: omega_k}
 elements:
   # mechanics: the dynamometer imposes the knee speed
@@ -70,21 +64,11 @@ elements:
   A:       {type: "0"}
   B:       {type: "0"}
   rail:    {type: "0"}
-  # low-side MOSFET channels
-  Q1:      {type: "1", switch: Q}
-  Ron1:    {type: R, value: R_on}
-  Q2:      {type: "1", switch: Q}
-  Ron2:    {type: R, value: R_on}
-  # body diodes of Q1, Q2 (anode GND, cathode drain)
-  DQ1:     {type: "1", switch: DQ1}
-  RdQ1:    {type: R, law: e = V_f + R_d*f}
-  DQ2:     {type: "1", switch: DQ2}
-  RdQ2:    {type: R, law: e = V_f + R_d*f}
-  # the other half-bridge's body diodes to the rail
-  D3:      {type: "1", switch: D3}
-  Rd3:     {type: R, law: e = V_f + R_d*f}
-  D4:      {type: "1", switch: D4}
-  Rd4:     {type: R, law: e = V_f + R_d*f}
+  # the bridge: low-side MOSFETs with their body diodes, the other half's diodes
+  Q1: {type: mosfet, drain: A, source: ground, gate: Q, R_on: R_on, V_f: V_f, R_d: R_d}
+  Q2: {type: mosfet, drain: B, source: ground, gate: Q, R_on: R_on, V_f: V_f, R_d: R_d}
+  D3: {type: diode, anode: A, cathode: rail, V_f: V_f, R_d: R_d}
+  D4: {type: diode, anode: B, cathode: rail, V_f: V_f, R_d: R_d}
   Cuc:     {type: C, value: C_uc, initial: C_uc*V_uc0}
   leakA:   {type: R, value: R_leak}
   leakB:   {type: R, value: R_leak}
@@ -98,20 +82,12 @@ bonds:
   - coil -> Lm
   - coil -> A
   - B -> coil
-  - A -> Q1
-  - Q1 -> Ron1
-  - B -> Q2
-  - Q2 -> Ron2
-  - DQ1 -> A
-  - DQ1 -> RdQ1
-  - DQ2 -> B
-  - DQ2 -> RdQ2
-  - A -> D3
-  - D3 -> rail
-  - D3 -> Rd3
-  - B -> D4
-  - D4 -> rail
-  - D4 -> Rd4
+  - Q1                # a device stands for its bonds (a MOSFET's body diode is DQ1)
+  - Q2
+  - DQ1
+  - DQ2
+  - D3
+  - D4
   - rail -> Cuc
   - A -> leakA
   - B -> leakB

@@ -28,6 +28,7 @@ from . import _jitcache
 _jitcache.refresh()     # before any compiled kernel is loaded from the cache
 
 from .continuous import integrate  # noqa: E402
+from ._common import SampleBudgetError  # noqa: E402
 from .hybrid import Guard, HybridSystem, Mode, simulate_hybrid  # noqa: E402
 from .results import (ContinuousResult, EventLog, EventRecord, HybridResult,  # noqa: E402
                       ResetLog, ResetRecord)
@@ -36,7 +37,7 @@ from .selection import InconsistentModeError  # noqa: E402
 
 __all__ = ["simulate_hybrid", "HybridSystem", "Mode", "Guard", "HybridResult", "EventLog",
            "EventRecord", "ResetLog", "ResetRecord", "integrate", "ContinuousResult",
-           "pwm_schedule", "expm", "propagate", "InconsistentModeError"]
+           "pwm_schedule", "expm", "propagate", "InconsistentModeError", "SampleBudgetError"]
 
 # public names that need numba: imported on first access (PEP 562)
 _LAZY = {"expm": "._linalg", "propagate": ".affine"}

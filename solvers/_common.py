@@ -25,6 +25,10 @@ class NotAffineError(Exception):
     """A reached mode (or reset) cannot be handled by the exact engine."""
 
 
+class SampleBudgetError(Exception):
+    """Sampling every event would record more than ``max_samples`` samples."""
+
+
 def mask_of(key):
     """Bit mask of a key (sequence of bools)."""
     m = 0

@@ -15,13 +15,15 @@ from . import _kern_codes as K          # return codes: numba-free
 from . import _kern_layout as LY
 from ._affine_forms import augment, quadratic_generator
 from ._aot import kernel_run            # compiled run (AOT module, or numba's JIT)
-from ._common import EngineOutput, ModeCache, NotAffineError, switches_state, switches_text
+from ._common import (EngineOutput, ModeCache, NotAffineError, SampleBudgetError,
+                      switches_state, switches_text)
 from .selection import REL_GUARD_TOL, REL_STATE_TOL, time_resolution
 from .statistics import (balance_scales, generator, lift, monomial_scales, monomials,
                          track_rows)
 
 __all__ = ["run_exact"]
 
+EVENTS_PER_CALL = 100_000   # with progress: events per kernel call (~20-50 ms)
 NSUB_MIN = 4           # sub-steps per interval scanned for guard crossings
 _EIG_COND = 1e6        # largest condition of a lifted eigenbasis the closed-form path uses
 
@@ -332,7 +334,7 @@ def _sample_pending(tabs, OT, use_t_eval):
 
 def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched_b,
               t_eval, *, atol, max_step, max_events, zeno_events, zeno_window, window=None,
-              n_signals=0):
+              n_signals=0, max_samples=None, progress=None):
     """Run the compiled exact engine; raises NotAffineError if a reached mode
     or reset is not affine (the caller may fall back to the stiff engine).
 
@@ -373,7 +375,10 @@ def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched
     tabs.lay.xnoise(F)[:] = REL_STATE_TOL * np.abs(x0[:n])
     I[LY.I_PEND], I[LY.I_PEND_OLD], I[LY.I_PEND_FORCED], I[LY.I_FULL] = K.P_INIT, -1, key0, 1
     I[LY.I_CTRL], I[LY.I_AUTO], I[LY.I_NSUBMIN] = cache.ctrl_mask, cache.auto_mask, NSUB_MIN
-    I[LY.I_MAXEV], I[LY.I_USETEV] = max_events, int(use_t_eval)
+    # the kernel returns every `chunk` events (MAX_EVENTS below the real limit), so a
+    # long run reports progress and a signal handler runs between calls
+    chunk = EVENTS_PER_CALL if progress is not None else max_events
+    I[LY.I_MAXEV], I[LY.I_USETEV] = min(max_events, chunk), int(use_t_eval)
     I[LY.I_RESETMODE] = int(resets.active)
     I[LY.I_TRK] = -1
     if stats:
@@ -385,7 +390,11 @@ def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched
     while True:
         # every array is C-contiguous and alive through the call (the kernel takes
         # owner-less views of them)
-        code = kernel_run()(tabs.F, tabs.I, *sched, *OT)
+        try:
+            code = kernel_run()(tabs.F, tabs.I, *sched, *OT)
+        except (OverflowError, ZeroDivisionError):   # numba's checked integer powers
+            code = K.NONFINITE
+            I[LY.I_NEED_A] = I[LY.I_MODE]
         F, I = tabs.F, tabs.I
         if code == K.DONE:
             break
@@ -402,9 +411,15 @@ def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched
             old, new = int(I[LY.I_NEED_A]), int(I[LY.I_NEED_B])
             tabs.add_reset(old, new, resets.affine(old, new, F[LY.F_TPEND],
                                                    tabs.lay.x(F, "pend").copy()))
+        elif code == K.MAX_EVENTS and int(I[LY.I_NE]) < max_events:
+            progress(float(F[LY.F_T]))
+            I[LY.I_MAXEV] = min(max_events, int(I[LY.I_NE]) + chunk)
         elif code == K.BUF_SAMPLES:
             c = OT[1].shape[0]
             size = max(2 * c, c + int(I[LY.I_NEED_C]) + 8)
+            if max_samples is not None and not use_t_eval and \
+                    int(I[LY.I_NS]) + int(I[LY.I_NEED_C]) > max_samples:
+                raise SampleBudgetError(f"more than {max_samples} samples at the events")
             OT[0], OT[1] = _grow(OT[0], size, axis=1), _grow(OT[1], size)
         elif code == K.BUF_EVENTS:
             size = 2 * OT[2].shape[0]

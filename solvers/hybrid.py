@@ -178,7 +178,8 @@ def _assemble(out, cache, t_wall, n_switches, window, n_signals):
 
 def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Radau",
                     rtol=1e-8, atol=1e-10, max_step=np.inf, max_events=10_000_000,
-                    zeno_events=1000, zeno_window=1e-9, t_eval=None, window=None):
+                    zeno_events=1000, zeno_window=1e-9, t_eval=None, window=None,
+                    max_steps=None, max_samples=None, progress=None):
     """Simulate a switched system over ``t_span``.
 
     Parameters
@@ -212,6 +213,14 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
     t_eval : array_like, optional
         Sorted times in ``t_span`` to sample (dense output); by default
         every interval end and event (pre- and post-event samples).
+    max_steps : int, optional
+        Stop (status -1) after this many stiff steps (default: no limit).
+    max_samples : int, optional
+        With the default ``t_eval``: raise :class:`SampleBudgetError` rather than record
+        more samples than this.
+    progress : callable, optional
+        ``progress(t)`` is called now and then (at least every ~50 ms of solving) with the
+        time reached; an exception it raises (e.g. KeyboardInterrupt) ends the run.
     window : (float, float), optional
         Window of the statistics of the ``system.n_signals`` signals
         (``HybridResult.window_stats``) and of the states at its ends (left
@@ -254,7 +263,9 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
     sched_t, sched_b, mask0 = prepare_schedule(system, cache, t0, t1, mask0)
     resets = ResetResolver(system, cache.N)
     common = dict(max_step=float(max_step), max_events=int(max_events),
-                  zeno_events=int(zeno_events), zeno_window=float(zeno_window))
+                  zeno_events=int(zeno_events), zeno_window=float(zeno_window),
+                  max_samples=None if max_samples is None else int(max_samples),
+                  progress=progress)
     out = None
     if engine in ("auto", "exact"):
         from .exact import run_exact
@@ -276,7 +287,7 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
         t_wall += t_imp
         out = run_stiff(system, cache, resets, t0, t1, x0, mask0, sched_t, sched_b, t_eval,
                         method=method, rtol=rtol, atol=atol, window=window,
-                        n_signals=n_signals, **common)
+                        n_signals=n_signals, max_steps=max_steps, **common)
     res = _assemble(out, cache, time.perf_counter() - t_wall, cache.n_switches, window,
                     n_signals)
     return dataclasses.replace(res, load_seconds=load_seconds)

@@ -15,7 +15,7 @@ import numpy as np
 from scipy.integrate import BDF, LSODA, Radau
 from scipy.optimize import brentq
 
-from ._common import EngineOutput, switches_state, switches_text
+from ._common import EngineOutput, SampleBudgetError, switches_state, switches_text
 from .selection import (REL_GUARD_TOL, InconsistentModeError, guard_noise, select_mode,
                         state_noise, time_resolution)
 
@@ -136,7 +136,7 @@ def _first_crossing(G, theta, t_old, t_new, sol):
 
 def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval, *,
               method, rtol, atol, max_step, max_events, zeno_events, zeno_window,
-              window=None, n_signals=0):
+              window=None, n_signals=0, max_steps=None, max_samples=None, progress=None):
     """Run the stiff engine (see module docstring); returns an EngineOutput."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {sorted(METHODS)}")
@@ -167,6 +167,8 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
     inside = [False]                  # the segment being integrated is inside the window
 
     def sample(t, x, mask):
+        if max_samples is not None and te is None and len(ts) >= max_samples:
+            raise SampleBudgetError(f"more than {max_samples} samples at the steps and events")
         ts.append(t)
         xs.append(np.array(x, dtype=float))
         ms.append(idx(mask))
@@ -209,6 +211,12 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
                 out = (solver.t, solver.y, -1, nonfinite)
                 break
             counters["nsteps"] += 1
+            if progress is not None and counters["nsteps"] % 200 == 0:
+                progress(float(solver.t))
+            if max_steps is not None and counters["nsteps"] >= max_steps:
+                out = (solver.t, solver.y, -1, f"max_steps={max_steps} reached at "
+                       f"t={solver.t:.17g}, in mode {switches_state(system, key)}")
+                break
             if solver.status == "failed":
                 out = (solver.t, solver.y, -1, f"{method} failed at t={solver.t:.17g}: {msg}")
                 break

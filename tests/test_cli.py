@@ -87,7 +87,7 @@ def test_simulate_csv_output_is_atomic_on_failure(capsys, tmp_path):
     code, _, _ = run(capsys, "simulate", REDUCED, "--out", str(target), "--t-end", "0.1")
     assert code == 0
     header = target.read_text().splitlines()[0].split(",")
-    assert header[0] == "t" and "p_Lm" in header
+    assert header[0] == "t [s]" and "p_Lm [V s]" in header
     assert not [p for p in os.listdir(tmp_path) if p.startswith(".tmp-")]
 
 

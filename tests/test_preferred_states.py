@@ -153,7 +153,8 @@ def test_two_preferred_storages_rigidly_coupled(capsys, tmp_path, command):
 def test_preferred_storage_forced_by_a_source(capsys, tmp_path):
     """The knee driven at an imposed speed (Sf): Jk cannot carry a state."""
     text = FULL_TEXT.replace("  tau_ext: {type: Se, value: tau_ext}",
-                             "  tau_ext: {type: Sf, value: tau_ext}")
+                             "  tau_ext: {type: Sf, value: tau_ext}").replace(
+        "tau_ext: {value: 10.0, unit: N m}", "tau_ext: {value: 10.0, unit: rad/s}")
     code, err, path = run_cli(capsys, tmp_path, text, "check")
     assert code == 2 and "Traceback" not in err
     assert f"{path}:{line_of(text, '  Jk:      {type')}: element 'Jk'" in err
@@ -169,9 +170,9 @@ def test_an_initial_value_on_a_slaved_storage_is_an_error_not_ignored(tmp_path, 
     assert "  Jm:      {type: I, value: Jm}\n" in text
     path = tmp_path / "k.yaml"
     path.write_text(text.replace("  Jm:      {type: I, value: Jm}\n",
-                                 "  Jm:      {type: I, value: Jm, initial: Jm*100}\n"))
+                                 "  Jm:      {type: I, value: Jm, initial: Jm*omega0}\n"))
     line = path.read_text().splitlines().index(
-        "  Jm:      {type: I, value: Jm, initial: Jm*100}") + 1
+        "  Jm:      {type: I, value: Jm, initial: Jm*omega0}") + 1
     for cmd in ("check", "simulate", "equations"):
         assert main([cmd, str(path)]) == 2
         err = capsys.readouterr().err

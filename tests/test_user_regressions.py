@@ -523,7 +523,8 @@ def divider(name="divider_u"):
     """E -[R1]- node n -[R2 to ground]; n -[R3 + L]: an algebraic loop through R1, R2."""
     m = Model(name)
     m.parameters(E=10.0, R1=1.0, R2=2.0, R3=3.0, L=0.1)
-    m.Se("E", "E"); m.junction1("a"); m.R("R1", "R1"); m.junction0("n"); m.R("R2", "R2")
+    m.Se("E", "E"); m.junction1("a"); m.R("R1", "R1", allow_negative=True)
+    m.junction0("n"); m.R("R2", "R2", allow_negative=True)
     m.junction1("b"); m.R("R3", "R3"); m.I("L", "L")
     m.bonds("E -> a", "a -> R1", "a -> n", "n -> R2", "n -> b", "b -> R3", "b -> L")
     return m.spec()
@@ -564,7 +565,7 @@ name: rl_unstable
 parameters: {E: 1.0, R: -1.0e6, L: 1.0}
 elements:
   E: {type: Se, value: E}
-  R: {type: R, value: R}
+  R: {type: R, value: R, allow_negative: true}   # an active element, on purpose
   L: {type: I, value: L}
   j: {type: "1"}
 bonds: [E -> j, j -> R, j -> L]

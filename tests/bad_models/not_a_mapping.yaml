@@ -1,0 +1,2 @@
+- bondgraph: 1
+- name: not_a_mapping

@@ -1,0 +1,11 @@
+bondgraph: 1
+name: switch_list
+parameters: {E: 1.0, R: 2.0, C: 0.5}
+elements:
+  S: {type: Se, value: E}
+  j: {type: "1", switch: [Q]}
+  R: {type: R, value: R}
+  C: {type: C, value: C}
+bonds: [S -> j, j -> R, j -> C]
+switches:
+  Q: {kind: pwm, frequency: 100.0, duty: 0.5}
