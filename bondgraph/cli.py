@@ -443,6 +443,10 @@ def main(argv=None) -> int:
     except Terminated:
         print(f"bg {args.command}: terminated", file=sys.stderr)
         return 143
+    except BrokenPipeError:          # `bg ... | head`: the reader left; say nothing
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
     except BondGraphError as exc:
         print(f"bg {args.command}: {exc}", file=sys.stderr)
         return 2

@@ -282,3 +282,16 @@ def test_units_in_a_file_are_si_in_the_run(tmp_path):
     assert res.units["L.f"] == "A" and res.units["R.p"] == "W"
     led = res.ledger
     assert abs(led.residual) <= 1e-10 * led.supplied["S"]
+
+
+def test_a_closed_pipe_ends_the_command_quietly():
+    """``bg simulate ... | head -1``: no traceback, no error line, status 141."""
+    proc = subprocess.Popen([sys.executable, "-m", "bondgraph", "simulate", BRAKING,
+                             "--t-end", "0.002"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    first = proc.stdout.readline()
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    proc.wait(timeout=60)
+    assert first.startswith(b"simulated 'pwm_braking'")
+    assert proc.returncode in (0, 141) and err == "", err
