@@ -8,9 +8,10 @@ object, and quantities stay strings until :mod:`bondgraph.expr` parses them. Eve
 is checked against the format (``docs/model-format.md``): an unknown key is an error
 with a "did you mean", a duplicate key is an error.
 
-Errors in the file's text (encoding, YAML syntax, a duplicate key, an anchor, an alias,
-a tag, too deep a nesting) are located as ``file:line:column``. Errors in its content
-are located as every later stage locates them, ``file:line: element 'name': ...``.
+Every error is located as ``file:line:column``: where the parser found it for the
+file's text (encoding, YAML syntax, a duplicate key, an anchor, an alias, a tag, too deep
+a nesting), at the item it concerns for its content (``file:line:column: element 'name':
+...``, as every later stage reports it).
 
 Format (version 1)::
 
@@ -457,8 +458,10 @@ class _Reader:
 
     # -- locating ---------------------------------------------------------------------------
     def src(self, node) -> Source:
-        """An item's location as every stage reports it: file and line."""
-        return Source(self.file, node.start_mark.line + 1 if node is not None else None)
+        """An item's location as every stage reports it: file, line and column."""
+        if node is None:
+            return Source(self.file)
+        return Source(self.file, node.start_mark.line + 1, node.start_mark.column + 1)
 
     def at(self, node) -> Source:
         """A place in the text: file, line and column."""
@@ -589,7 +592,7 @@ class _Reader:
     # -- sections ---------------------------------------------------------------------------
     def model(self, root) -> ModelSpec:
         if root is None:
-            raise ModelError("empty model file", source=Source(self.file, 1))
+            raise ModelError("empty model file", source=Source(self.file, 1, 1))
         top = self.mapping(root, "the model file")
         if self.errors:
             raise ModelErrors(self.errors)

@@ -13,7 +13,7 @@ import sympy as sp
 
 from bondgraph import derive, load
 from bondgraph.analysis import AnalysisError, steady_state
-from tests.helpers import run_cli
+from tests.helpers import run_cli, nocol
 from bondgraph.examples import TABLE_I
 from bondgraph.regen import regeneration
 from tests.reference import knee as ref
@@ -332,7 +332,7 @@ def test_bg_regen_error_names_the_elements_line_not_the_parameters(capsys):
     element = next(i for i, s in enumerate(lines, 1) if s.lstrip().startswith("Rm:")
                    and "type: R" in s)
     code, out, err = _regen(capsys, path, "--drive", "Rm")
-    assert code == 2 and f"knee_reduced.yaml:{element}: element 'Rm'" in err
+    assert code == 2 and f"knee_reduced.yaml:{element}: element 'Rm'" in nocol(err)
 
 
 def test_bg_regen_full_knee_torques_against_lagrange(capsys):

@@ -6,6 +6,7 @@ Structural problems are found by ``bg check``; problems of the numbers (signs, s
 singular loops at the file's values) by ``bg simulate``. Each row says which.
 """
 import os
+import re
 
 import pytest
 
@@ -51,7 +52,11 @@ def test_each_broken_file_is_refused_with_a_located_paragraph(capsys, name, comm
     assert "Traceback" not in err and "internal error" not in err
     body = err.strip()
     assert "\n\n" not in body and len(body.splitlines()) <= 4      # one paragraph
-    assert f"{name}:{line}" in body, body
+    m = re.search(rf"{re.escape(name)}:{line}:(\d+): ", body)
+    assert m, body                                     # file:line:column
+    text = open(path, encoding="utf-8").read().splitlines()[line - 1]
+    if text.lstrip().startswith(f"{element}:"):        # the column of the element's key
+        assert int(m.group(1)) == len(text) - len(text.lstrip()) + 1, (body, text)
     assert f"element '{element}'" in body, body
     assert fragment in body, body
 

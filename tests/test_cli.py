@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from tests.helpers import run_cli
+from tests.helpers import run_cli, nocol
 from tests.reference import knee as ref
 
 MODELS = os.path.join(os.path.dirname(__file__), "..", "models")
@@ -98,7 +98,7 @@ def test_bg_entry_point_runs_as_a_program(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "bondgraph", "check", str(bad)],
                           capture_output=True, text=True)
     assert proc.returncode == 2
-    assert f"{bad}:3: element 'X': unknown element type 'Q'" in proc.stderr
+    assert f"{bad}:3: element 'X': unknown element type 'Q'" in nocol(proc.stderr)
     assert "Traceback" not in proc.stderr
 
 

@@ -12,6 +12,7 @@ import sympy.parsing.sympy_parser
 from bondgraph import expr as expr_module
 from bondgraph.errors import ExpressionError, ModelError, Source
 from bondgraph.expr import FUNCTIONS, names_in, parse_assignment, parse_expression
+from tests.helpers import nocol
 
 a, b, c, d, x, y = sp.symbols("a b c d x y")
 NAMES = {"a": a, "b": b, "c": c, "d": d, "x": x, "y": y}
@@ -226,7 +227,7 @@ def test_error_carries_source_and_element():
     assert isinstance(err, ModelError) and isinstance(err, ValueError)
     assert err.source == Source("m.yaml", 4) and err.element == "R1"
     assert err.text == "R0*q"
-    assert str(err) == "m.yaml:4: element 'R1': unknown name 'q' in 'R0*q' at column 4"
+    assert nocol(str(err)) == "m.yaml:4: element 'R1': unknown name 'q' in 'R0*q' at column 4"
 
 
 def test_text_must_be_a_string():

@@ -22,7 +22,7 @@ from bondgraph.equations import InverseLaw, OddRoot, derive
 from bondgraph.numcode import HELPERS, compile_source
 from bondgraph.runtime import LawInversionWarning
 from bondgraph.symbolic import SymbolicModel
-from tests.helpers import run_cli
+from tests.helpers import run_cli, nocol
 
 
 @pytest.fixture
@@ -347,7 +347,7 @@ def test_square_law_is_an_error_naming_the_element(tmp_path, capsys):
     path.write_text(SQUARE)
     code, _, err = run_cli(capsys, "simulate", str(path), "--t-end", "0.1")
     assert code == 2, err
-    assert "square.yaml:7: element 'Rx'" in err
+    assert "square.yaml:7: element 'Rx'" in nocol(err)
     assert "is not monotone" in err and "inverse is ambiguous" in err
     assert "internal error" not in err
 

@@ -25,7 +25,7 @@ import pytest
 from bondgraph import ModelError, derive, load, loads, simulate
 from bondgraph import yamlio
 from bondgraph.elements import ELEMENT_TYPES, SWITCH_KINDS
-from tests.helpers import run_cli
+from tests.helpers import run_cli, nocol
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -174,8 +174,8 @@ def _check_message(msg, path, line, column, element, fragment):
         assert re.search(re.escape(f"{path}:{line}:") + r"\d+: ", msg), msg
     else:
         assert where + ":" in msg, msg
-    if line is not None and column is None:
-        assert f"{path}:{line}: " in msg, msg          # no column for a content error
+    if line is not None and column is None:             # a content error: its item's column
+        assert re.search(re.escape(f"{path}:{line}:") + r"\d+: ", msg), msg
     if element is not None:
         assert f"element '{element}'" in msg, msg
     assert fragment in msg, msg
@@ -278,7 +278,7 @@ def test_switch_options_are_checked_per_kind():
     for opts, fragment in cases:
         with pytest.raises(ModelError) as info:
             loads(sw % opts, file="m.yaml")
-        assert "m.yaml:11: element 'W': " + fragment in str(info.value), str(info.value)
+        assert "m.yaml:11: element 'W': " + fragment in nocol(str(info.value)), str(info.value)
     ok = loads(sw % "{kind: pwm, frequency: 100, description: the gate}", file="m.yaml")
     assert ok.switches[0].options == (("frequency", 100.0),)
 
@@ -297,7 +297,7 @@ def test_a_bond_to_nothing_and_unknown_names_are_checked_by_the_graph(capsys, tm
     f.write_text(RC.replace("j -> C]", "j -> C, j -> ghost]"))
     code, _, err = run_cli(capsys, "check", str(f))
     assert code == 2 and f"{f}:9: element 'ghost': bond 'b4' (j -> ghost) names an unknown " \
-                         "element 'ghost'" in err
+                         "element 'ghost'" in nocol(err)
     f.write_text(RC.replace('j: {type: "1"}', 'j: {type: "1", switch: nowhere}'))
     code, _, err = run_cli(capsys, "check", str(f))
     assert code == 2 and "element 'j': names an unknown switch 'nowhere'" in err
@@ -524,7 +524,7 @@ def test_device_errors_name_the_device(device, fragment):
     text = (DIODE % f"  D1: {device}\n") + "switches:\n  G: {kind: pwm, frequency: 1000}\n"
     with pytest.raises(ModelError) as info:
         loads(text, file="m.yaml")
-    assert "m.yaml:9: element 'D1': " + fragment in str(info.value), str(info.value)
+    assert "m.yaml:9: element 'D1': " + fragment in nocol(str(info.value)), str(info.value)
 
 
 def test_device_clashes_are_errors(capsys, tmp_path):
@@ -539,7 +539,7 @@ def test_device_clashes_are_errors(capsys, tmp_path):
     f.write_text(DIODE % "  D1: {type: diode, anode: j, cathode: ground, V_f: V0, R_d: Rd}\n"
                          "  Rd1: {type: R, value: Rd}\n")
     code, _, err = run_cli(capsys, "check", str(f))
-    assert code == 2 and f"{f}:10: element 'Rd1': duplicate name" in err
+    assert code == 2 and f"{f}:10: element 'Rd1': duplicate name" in nocol(err)
     # placed twice
     f.write_text((DIODE % "  D1: {type: diode, anode: j, cathode: ground, V_f: V0, R_d: Rd}\n")
                  .replace("j -> C]", "j -> C, D1, D1]"))

@@ -15,6 +15,7 @@ from bondgraph.causality import assign_causality
 from bondgraph.cli import main
 from bondgraph.graph import build_graph
 from bondgraph.model import Model
+from tests.helpers import nocol
 
 MODELS = os.path.join(os.path.dirname(__file__), "..", "models")
 FULL = os.path.join(MODELS, "knee_full.yaml")
@@ -85,7 +86,7 @@ def test_state_must_be_a_boolean(value):
     with pytest.raises(ModelError) as info:
         load_text(text)
     line = line_of(text, "  Jk:      {type")
-    assert f"m.yaml:{line}: element 'Jk': 'state' must be true or false" in str(info.value)
+    assert f"m.yaml:{line}: element 'Jk': 'state' must be true or false" in nocol(str(info.value))
 
 
 def test_state_only_on_storages():
@@ -94,12 +95,12 @@ def test_state_only_on_storages():
     with pytest.raises(ModelError) as info:
         build_graph(load_text(text))
     line = line_of(text, "  bk:      {type")
-    assert f"m.yaml:{line}: element 'bk': only C and I take 'state'" in str(info.value)
+    assert f"m.yaml:{line}: element 'bk': only C and I take 'state'" in nocol(str(info.value))
 
 
 def test_unknown_keys_are_still_rejected():
     text = FULL_TEXT.replace("state: true", "stat: true")
-    with pytest.raises(ModelError, match=r"m.yaml:\d+: element 'Jk': unknown field 'stat'"):
+    with pytest.raises(ModelError, match=r"m.yaml:\d+:\d+: element 'Jk': unknown field 'stat'"):
         load_text(text)
 
 
@@ -146,7 +147,7 @@ def test_two_preferred_storages_rigidly_coupled(capsys, tmp_path, command):
     code, err, path = run_cli(capsys, tmp_path, text, command)
     assert code == 2 and "Traceback" not in err
     line = line_of(text, "  Jk:      {type")
-    assert f"{path}:{line}: element 'Jk': 'state: true' on I 'Jk' cannot be honoured" in err
+    assert f"{path}:{line}: element 'Jk': 'state: true' on I 'Jk' cannot be honoured" in nocol(err)
     assert "rigidly coupled to I 'Jm'" in err
 
 
@@ -157,7 +158,7 @@ def test_preferred_storage_forced_by_a_source(capsys, tmp_path):
         "tau_ext: {value: 10.0, unit: N m}", "tau_ext: {value: 10.0, unit: rad/s}")
     code, err, path = run_cli(capsys, tmp_path, text, "check")
     assert code == 2 and "Traceback" not in err
-    assert f"{path}:{line_of(text, '  Jk:      {type')}: element 'Jk'" in err
+    assert f"{path}:{line_of(text, '  Jk:      {type')}: element 'Jk'" in nocol(err)
     assert "Sf 'tau_ext' imposes its flow" in err
 
 
@@ -176,5 +177,5 @@ def test_an_initial_value_on_a_slaved_storage_is_an_error_not_ignored(tmp_path, 
     for cmd in ("check", "simulate", "equations"):
         assert main([cmd, str(path)]) == 2
         err = capsys.readouterr().err
-        assert f"k.yaml:{line}: element 'Jm'" in err and "never used" in err
+        assert f"k.yaml:{line}: element 'Jm'" in nocol(err) and "never used" in nocol(err)
         assert "Traceback" not in err

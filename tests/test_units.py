@@ -19,6 +19,7 @@ from bondgraph.model import Model
 from bondgraph.units import (DIMENSIONLESS, Dimension, apply_units, check_units, infer_units,
                              to_si)
 from bondgraph.yamlio import load
+from tests.helpers import nocol
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 MODELS = sorted((ROOT / "models").glob("*.yaml"))
@@ -204,7 +205,7 @@ def test_bogus_unit_names_the_parameter_file_and_line():
 
 def test_injection_in_a_unit_is_refused_with_file_and_line():
     text = RL.replace("unit: kohm", "unit: \"__import__('os').system('true')\"")
-    with pytest.raises(ModelErrors, match=r"bad.yaml:5: .*parameter 'R'.*unexpected character"):
+    with pytest.raises(ModelErrors, match=r"bad.yaml:5:\d+: .*parameter 'R'.*unexpected character"):
         apply_units(model(text, file="bad.yaml"))
 
 
@@ -280,14 +281,14 @@ def test_unit_kg_on_a_resistance_fails_naming_the_element_and_both_units():
     with pytest.raises(ModelError) as info:
         check_units(apply_units(model(text, file="r.yaml")))
     msg = str(info.value)
-    assert msg.startswith("r.yaml:11: element 'R': ")
+    assert nocol(msg).startswith("r.yaml:11: element 'R': ")
     assert "'R' is in kg" in msg and "must be in ohm (V/A)" in msg
 
 
 def test_the_shipped_knee_with_a_resistance_in_kg_fails():
     text = (ROOT / "models" / "knee_full.yaml").read_text().replace(
         "Rm: {value: 1.6, unit: ohm}", "Rm: {value: 1.6, unit: kg}")
-    with pytest.raises(ModelError, match=r"knee.yaml:\d+: element 'Rm': .*kg.*ohm"):
+    with pytest.raises(ModelError, match=r"knee.yaml:\d+:\d+: element 'Rm': .*kg.*ohm"):
         check_units(apply_units(loads(text, file="knee.yaml")))
 
 
@@ -318,7 +319,7 @@ def test_a_wrong_gyrator_modulus_fails():
         "  b: 0.001\n", "  b: 0.001\n  J: {value: 0.01, unit: kg m^2}\n").replace(
         "  b: {type: R, value: b}\n", "  b: {type: R, value: b}\n  J: {type: I, value: J}\n") \
         + "  - shaft -> J\n"
-    with pytest.raises(ModelError, match=r"m.yaml:\d+: element 'kt': GY modulus 'kt' is in "
+    with pytest.raises(ModelError, match=r"m.yaml:\d+:\d+: element 'kt': GY modulus 'kt' is in "
                                          r"kg, but the modulus here must be in V s"):
         check_units(model(text))
     # with nothing on the shaft, the gyrator sets its units (no contradiction to find)

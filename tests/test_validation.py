@@ -11,6 +11,7 @@ from bondgraph import ModelErrors, CausalityConflict, loads
 from bondgraph.cli import main
 from bondgraph.graph import build_graph
 from bondgraph.causality import assign_causality
+from tests.helpers import nocol
 
 GOOD = """\
 bondgraph: 1
@@ -43,47 +44,47 @@ def test_good_model_is_valid():
 
 def test_unknown_element_type_names_element_and_line():
     err = errors_of(GOOD.replace("C: {type: C, value: C}", "C: {type: Q, value: C}"))
-    assert "m.yaml:10: element 'C': unknown element type 'Q'" in str(err)
+    assert "m.yaml:10: element 'C': unknown element type 'Q'" in nocol(str(err))
 
 
 def test_dangling_port_names_element_and_line():
     err = errors_of(GOOD.replace("  - j -> C\n", ""))
-    assert "m.yaml:10: element 'C': dangling port" in str(err)
+    assert "m.yaml:10: element 'C': dangling port" in nocol(str(err))
 
 
 def test_doubly_connected_port():
     err = errors_of(GOOD + "  - E -> R\n")
     msg = str(err)
-    assert "m.yaml:8: element 'E': doubly connected port" in msg
-    assert "m.yaml:9: element 'R': doubly connected port" in msg
+    assert "m.yaml:8: element 'E': doubly connected port" in nocol(msg)
+    assert "m.yaml:9: element 'R': doubly connected port" in nocol(msg)
 
 
 def test_duplicate_name():
     text = GOOD.replace("  j: {type: \"1\"}\n", "  j: {type: \"1\"}\n  R: {type: R, value: R}\n")
     err = errors_of(text)
-    assert "m.yaml:12: element 'R': duplicate name (first defined at line 9)" in str(err)
+    assert "m.yaml:12: element 'R': duplicate name (first defined at line 9)" in nocol(str(err))
 
 
 def test_bond_to_unknown_element():
     err = errors_of(GOOD.replace("  - j -> C\n", "  - j -> C\n  - j -> Cx\n"))
-    assert "m.yaml:16: element 'Cx': bond 'b4' (j -> Cx) names an unknown element" in str(err)
+    assert "m.yaml:16: element 'Cx': bond 'b4' (j -> Cx) names an unknown element" in nocol(str(err))
 
 
 def test_missing_parameter():
     err = errors_of(GOOD.replace("R: {type: R, value: R}", "R: {type: R, value: R*k}"))
-    assert "m.yaml:9: element 'R': value uses 'k': missing parameter" in str(err)
+    assert "m.yaml:9: element 'R': value uses 'k': missing parameter" in nocol(str(err))
 
 
 def test_junction_with_fewer_than_two_bonds():
     text = GOOD.replace("  j: {type: \"1\"}\n", "  j: {type: \"1\"}\n  lonely: {type: \"0\"}\n")
     text = text.replace("  - E -> j\n", "  - E -> j\n  - lonely -> j\n")
     err = errors_of(text)
-    assert "m.yaml:12: element 'lonely': junction with fewer than two bonds (1)" in str(err)
+    assert "m.yaml:12: element 'lonely': junction with fewer than two bonds (1)" in nocol(str(err))
 
 
 def test_signal_that_names_nothing():
     err = errors_of(GOOD + "signals:\n  x: {integral_of: nowhere}\n")
-    assert "m.yaml:17: element 'x': signal 'x' names nothing: no element 'nowhere'" in str(err)
+    assert "m.yaml:17: element 'x': signal 'x' names nothing: no element 'nowhere'" in nocol(str(err))
 
 
 def test_all_problems_reported_at_once():
@@ -97,7 +98,7 @@ def test_all_problems_reported_at_once():
 
 def test_bad_expression_syntax_is_located():
     err = errors_of(GOOD.replace("value: R}", "value: \"R*(2+\"}"))
-    assert "m.yaml:9: element 'R': value:" in str(err)
+    assert "m.yaml:9: element 'R': value:" in nocol(str(err))
 
 
 def test_yaml_syntax_error_has_line():
@@ -107,7 +108,7 @@ def test_yaml_syntax_error_has_line():
 
 
 def test_unsupported_format_version():
-    with pytest.raises(ModelErrors, match=r"m.yaml:1: unsupported format version '7'"):
+    with pytest.raises(ModelErrors, match=r"m.yaml:1:\d+: unsupported format version '7'"):
         loads(GOOD.replace("bondgraph: 1", "bondgraph: 7"), file="m.yaml")
 
 
@@ -133,7 +134,7 @@ def test_two_effort_sources_on_one_zero_junction_is_a_conflict():
     with pytest.raises(CausalityConflict) as info:
         assign_causality(bg)
     assert set(info.value.elements) >= {"E1", "E2", "n"}
-    assert "m.yaml:5: element 'E2'" in str(info.value)
+    assert "m.yaml:5: element 'E2'" in nocol(str(info.value))
 
 
 @pytest.mark.parametrize("command", ["check", "equations", "simulate"])
@@ -144,7 +145,7 @@ def test_cli_bad_model_exit_2_no_traceback(tmp_path, capsys, command):
     extra = ["--out", str(out)] if command == "simulate" else []
     assert main([command, str(f), *extra]) == 2
     err = capsys.readouterr().err
-    assert f"{f}:10: element 'C': unknown element type 'Q'" in err
+    assert f"{f}:10: element 'C': unknown element type 'Q'" in nocol(err)
     assert "Traceback" not in err
     assert not out.exists()
 
