@@ -383,6 +383,15 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool],
             checks.append(Check("nonzero", expr, el.name, what))
         return expr
 
+    def signed(expr, el, kind, what):
+        """A linear element's value written as an expression, judged at the run's numbers
+        (a value that is one parameter is judged by bondgraph.validate, with the
+        element's allow_negative)."""
+        if el.value in nm.params or expr.is_number or getattr(el, "allow_negative", False):
+            return expr
+        checks.append(Check(kind, expr, el.name, what))
+        return expr
+
     for index, el in enumerate(spec.elements):
         et = bg.etype(el.name)
         bonds = bg.bonds_of(el.name)
@@ -406,7 +415,7 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool],
         elif et.role is Role.RESISTOR:
             receives_flow = eff[b] != el.name
             if el.law is None:
-                r = nm.parse(el.value, el)
+                r = signed(nm.parse(el.value, el), el, "nonnegative", "its resistance")
                 put(*((E_[b], r * f) if receives_flow else
                       (F_[b], s * E_[b] / divisor(r, el, "its resistance"))), el.name)
             else:
@@ -432,7 +441,7 @@ def derive_mode(bg: BondGraph, causality: Causality, mode: Mapping[str, bool],
             own = f if el.type == "I" else e       # the co-energy variable of the element
             flow_like = F_[b] if el.type == "I" else E_[b]
             if el.law is None:
-                k = nm.parse(el.value, el)
+                k = signed(nm.parse(el.value, el), el, "positive", "its value")
                 law = x / divisor(k, el, "its value")
             else:
                 _, law = parse_assignment(el.law, {**nm.params, **nm.signals, qty: x},

@@ -201,7 +201,7 @@ class Runtime:
             whose inverse has no real solution at its argument (where that is constant;
             not repeated for a law already reported as not monotone).
         """
-        errors, not_monotone = [], set()
+        errors, not_monotone, valued = [], set(), set()
         for kind, element, what, fn in sorted(mf.checks, key=lambda c: c[0] == "solution"):
             with np.errstate(all="ignore"):
                 try:
@@ -212,6 +212,10 @@ class Runtime:
             if failed:
                 del failed[:]                 # reported here, by the check, not warned
             bad = _check_failure(kind, v)
+            if bad and kind in ("nonzero", "positive", "nonnegative"):
+                if element in valued:
+                    continue                  # one message per element's value
+                valued.add(element)
             if bad and kind == "solution" and element in not_monotone:
                 continue                      # said already: its law is not monotone
             if bad and kind == "monotone":
@@ -270,6 +274,12 @@ def _check_failure(kind, v) -> str | None:
         return "is not finite"
     if kind == "nonzero":
         return "is zero" if np.all(v == 0.0) else None
+    if kind in ("positive", "nonnegative"):        # a linear element's value
+        low = float(np.min(v))
+        if low > 0 or (kind == "nonnegative" and low == 0):
+            return None
+        return (f"is {low:g}, must be {'> 0' if kind == 'positive' else '>= 0'} (an active "
+                "element may opt in with 'allow_negative: true')")
     if kind == "regular":
         # singular when the determinant vanishes against Hadamard's bound (the product of
         # the row norms): invariant to row scaling, so a 1e10 ohm leak across a 0.01 ohm

@@ -99,9 +99,10 @@ def element_value_errors(spec, values) -> list:
     active element, a negative-impedance converter) lets its value be negative; zero
     stays refused for a storage (it would divide by zero) and for a modulus.
 
-    Only values that are a parameter (or a bare number) are judged here; an expression
-    value is judged where the causality divides by it
-    (:meth:`bondgraph.runtime.Runtime.check_mode`).
+    Only values that are a parameter (or a bare number) are judged here; a value written
+    as an expression is judged by the same rules with the mode's checks
+    (:meth:`bondgraph.runtime.Runtime.check_mode`, kinds ``positive`` and
+    ``nonnegative``).
     """
     out = []
     for el in spec.elements:

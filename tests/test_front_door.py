@@ -295,3 +295,27 @@ def test_a_closed_pipe_ends_the_command_quietly():
     proc.wait(timeout=60)
     assert first.startswith(b"simulated 'pwm_braking'")
     assert proc.returncode in (0, 141) and err == "", err
+
+
+@pytest.mark.parametrize("field, text", [("L", "2*Lx"), ("R", "Rx - 3")])
+def test_an_expression_value_below_zero_is_refused_too(bg, tmp_path, field, text):
+    """Values written as expressions are judged at the run's numbers, in the mode's checks:
+    L = 2*Lx with Lx < 0, R = Rx - 3 with Rx = 2."""
+    kind = "I" if field == "L" else "R"
+    model = RL.replace("L: 0.5,", "L: 0.5, Lx: -0.25, Rx: 2.0,").replace(
+        f"  {field}: {{type: {kind}, value: {field}", f"  {field}: {{type: {kind}, value: '{text}'")
+    f = tmp_path / "m.yaml"
+    f.write_text(model % "")
+    code, _, err = bg("simulate", str(f), "--t-end", "0.01")
+    assert code == 2 and f"element '{field}'" in err and "must be" in err, err
+
+
+def test_an_active_expression_valued_resistance_runs_when_opted_in(tmp_path):
+    """R = Rx - 3 = -1 ohm with allow_negative: i = E/R (1 - exp(-R t/L)) = exp(2t) - 1."""
+    model = RL.replace("L: 0.5,", "L: 0.5, Rx: 2.0,").replace("value: R%s", "value: 'Rx - 3'%s")
+    f = tmp_path / "m.yaml"
+    f.write_text(model % ", allow_negative: true")
+    res = simulate(load(f), 0.5)
+    assert res["L.f"][-1] == pytest.approx(np.exp(2 * 0.5) - 1, rel=1e-9)
+    assert res.ledger.dissipated["R"] < 0
+    assert abs(res.ledger.residual) <= 1e-9 * abs(res.ledger.supplied["S"])
