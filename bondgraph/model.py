@@ -192,7 +192,18 @@ class Model:
     """Builder for a :class:`ModelSpec`, one call per element and bond.
 
     Element methods return the element name, so bonds can be written as
-    ``m.bond(V, j1)``.
+    ``m.bond(V, j1)``. An element may place its own bonds, as in a model file:
+    ``at=`` a junction for a one-port, ``between=(from, to)`` for a two-port or a
+    junction (:func:`bondgraph.devices.placed_bonds`); they are made at once.
+
+    >>> m = Model("rl")
+    >>> m.parameters(V=12.0, R=1.6, L=3.29e-4)
+    >>> m.junction1("loop"); m.Se("V", "V", at="loop"); m.R("R", "R", at="loop")
+    'loop'
+    'V'
+    'R'
+    >>> [(b.tail, b.head) for b in m.spec().bonds]
+    [('V', 'loop'), ('loop', 'R')]
     """
 
     name: str
@@ -215,10 +226,18 @@ class Model:
 
     # -- elements ----------------------------------------------------------
     def add(self, name: str, type: str, *, value=None, law=None, modulus=None,
-            initial=None, switch=None, state=False, allow_negative=False) -> str:
+            initial=None, switch=None, state=False, allow_negative=False, at=None,
+            between=None) -> str:
         """Add an element; ``state=True`` on a C or I prefers it as the state of the
         storages it is rigidly coupled to; ``allow_negative=True`` lets an active
-        element's value be negative."""
+        element's value be negative; ``at`` and ``between`` make its bonds (see the
+        class)."""
+        from .devices import placed_bonds
+        try:
+            placed = placed_bonds(name, str(type), at=at,
+                                  between=tuple(between) if between is not None else None)
+        except ValueError as exc:
+            raise ModelError(str(exc), element=name) from None
         if not isinstance(state, bool):
             raise ModelError(f"'state' must be True or False, got {state!r}", element=name)
         if not isinstance(allow_negative, bool):
@@ -238,6 +257,8 @@ class Model:
             fields[key] = v
         self._elements.append(ElementSpec(name, str(type), switch=switch, state=state,
                                           allow_negative=allow_negative, **fields))
+        for tail, head in placed:
+            self.bond(tail, head)
         return name
 
     def Se(self, name, value, **kw): return self.add(name, "Se", value=value, **kw)
@@ -245,12 +266,12 @@ class Model:
     def R(self, name, value=None, **kw): return self.add(name, "R", value=value, **kw)
     def C(self, name, value=None, **kw): return self.add(name, "C", value=value, **kw)
     def I(self, name, value=None, **kw): return self.add(name, "I", value=value, **kw)  # noqa: E743
-    def TF(self, name, modulus): return self.add(name, "TF", modulus=modulus)
-    def GY(self, name, modulus): return self.add(name, "GY", modulus=modulus)
-    def MTF(self, name, modulus): return self.add(name, "MTF", modulus=modulus)
-    def MGY(self, name, modulus): return self.add(name, "MGY", modulus=modulus)
-    def junction0(self, name, switch=None): return self.add(name, "0", switch=switch)
-    def junction1(self, name, switch=None): return self.add(name, "1", switch=switch)
+    def TF(self, name, modulus, **kw): return self.add(name, "TF", modulus=modulus, **kw)
+    def GY(self, name, modulus, **kw): return self.add(name, "GY", modulus=modulus, **kw)
+    def MTF(self, name, modulus, **kw): return self.add(name, "MTF", modulus=modulus, **kw)
+    def MGY(self, name, modulus, **kw): return self.add(name, "MGY", modulus=modulus, **kw)
+    def junction0(self, name, switch=None, **kw): return self.add(name, "0", switch=switch, **kw)
+    def junction1(self, name, switch=None, **kw): return self.add(name, "1", switch=switch, **kw)
 
     # -- bonds, signals, switches -----------------------------------------
     def bond(self, tail: str, head: str, name: str | None = None) -> str:

@@ -44,49 +44,45 @@ bondgraph.errors.ModelErrors: 1 problem in the model:
 """
 from __future__ import annotations
 
-import codecs
 import difflib
 import math
 import os
 import re
-import stat
 
 import yaml
 
+from .devices import (GROUND, body_diode_name, diode_resistor_name, expand_diode,
+                      expand_mosfet, mosfet_resistor_name, placed_bonds)
 from .errors import ModelError, ModelErrors, Source
 from .model import (BondSpec, EfficiencySpec, ElementSpec, ModelSpec, ParameterSpec, SignalSpec,
                     SwitchSpec, parse_bond_text)
+from .modelfile_text import MAX_FILE_BYTES, MAX_NESTING, compose, read_bytes, text_of
 
 __all__ = ["load", "loads", "FORMAT_VERSION", "MAX_FILE_BYTES", "MAX_NESTING", "GROUND",
            "TOP_KEYS", "PARAMETER_KEYS", "SIGNAL_KEYS", "ELEMENT_KEYS", "SWITCH_KEYS",
            "EFFICIENCY_KEYS", "BOND_KEYS", "DEVICE_KEYS", "DEVICE_TYPES", "expand_diode",
-           "expand_mosfet", "diode_resistor_name", "mosfet_resistor_name", "body_diode_name"]
+           "expand_mosfet", "diode_resistor_name", "mosfet_resistor_name", "body_diode_name",
+           "compose", "INCLUDED_KEYS", "MAX_INCLUDES"]
+
 
 FORMAT_VERSION = 1
-#: A model file larger than this is refused before it is read (bytes).
-MAX_FILE_BYTES = 5 * 1024 * 1024
-#: Collections nested deeper than this are refused (the format needs 4).
-MAX_NESTING = 16
 #: The limits of :mod:`bondgraph.expr` (``MAX_LENGTH``, ``MAX_DEPTH``), checked here before
 #: any text reaches it, so that the message is short and located. (Not imported: expr
 #: imports sympy, which the warm path never loads; a test keeps them equal.)
 MAX_EXPRESSION_LENGTH = 10_000
 MAX_EXPRESSION_DEPTH = 100
-#: A device terminal named ``ground`` is the circuit's reference: no bond is made to it.
-GROUND = "ground"
-
-# libyaml's parser when PyYAML has it (a 300-line model parses in a few ms instead of 40);
-# both give the same events, with the same marks
-_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-
 # -- the keys of the format, section by section (docs/model-format.md documents each one;
 #    tests/test_loader.py checks that it does)
-TOP_KEYS = ("bondgraph", "name", "description", "parameters", "signals", "switches",
-            "efficiency", "elements", "bonds")
+TOP_KEYS = ("bondgraph", "name", "description", "include", "parameters", "signals",
+            "switches", "efficiency", "elements", "bonds")
+#: What an included file may hold: parameters (see :meth:`_Reader.include`).
+INCLUDED_KEYS = ("bondgraph", "description", "parameters")
 PARAMETER_KEYS = ("value", "unit", "description")
 SIGNAL_KEYS = ("integral_of", "initial", "description")
 ELEMENT_KEYS = ("type", "value", "law", "modulus", "initial", "switch", "state",
-                "allow_negative", "description")
+                "allow_negative", "at", "between", "description")
+#: At most this many files are included by one model.
+MAX_INCLUDES = 16
 SWITCH_KEYS = {
     "pwm": ("kind", "frequency", "duty", "phase", "description"),
     "table": ("kind", "times", "states", "description"),
@@ -105,22 +101,14 @@ _DEVICE_REQUIRED = {"diode": ("anode", "cathode", "V_f", "R_d"),
 _DEVICE_NAMES = ("anode", "cathode", "drain", "source", "gate", "resistor", "body_diode")
 _QUANTITY_KEYS = ("value", "law", "modulus", "initial")
 
-# the characters YAML admits in a stream (PyYAML's Reader refuses the others)
-_NON_PRINTABLE = re.compile("[^\x09\x0A\x0D\x20-\x7E\x85\xA0-\uD7FF\uE000-\uFFFD"
-                            "\U00010000-\U0010FFFF]")
 # "1.6 ohm": a number, white space, and a unit (a text that starts with a letter): never a
 # valid expression (the grammar has no implicit product), so it is read as {value, unit}
 _VALUE_UNIT = re.compile(r"\s*([-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?)\s+([A-Za-z].*?)\s*\Z",
                          re.DOTALL)
-_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
-_UNSIGNED_NUMBER = re.compile(r"(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?\Z")
 _SIGN_RUN = re.compile(r"(?:[-+]\s*){%d}" % (MAX_EXPRESSION_DEPTH + 1))
-_FILE_KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
-               (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
-               (stat.S_ISSOCK, "a socket"))
 
 
-# == reading the bytes ==========================================================================
+# == reading the file =========================================================================
 def load(path: str | os.PathLike) -> ModelSpec:
     """Load a model file.
 
@@ -134,222 +122,14 @@ def load(path: str | os.PathLike) -> ModelSpec:
         file, bad YAML or bad structure.
     """
     path = os.fspath(path)
-    return loads(_read(path), file=path)
+    return loads(read_bytes(path), file=path)
 
 
-def _read(path: str) -> bytes:
-    try:
-        kind = _special(os.stat(path).st_mode)
-    except OSError as exc:
-        raise ModelError(f"cannot read model file: {exc.strerror}", source=Source(path)) from None
-    if kind:
-        raise ModelError(f"cannot read model file: it is {kind}, not a regular file",
-                         source=Source(path))
-    # non-blocking, and checked again on the open descriptor: a FIFO swapped in after the
-    # stat still cannot block, and the read is bounded whatever the file turns out to be
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) | \
-        getattr(os, "O_BINARY", 0)
-    try:
-        fd = os.open(path, flags)
-    except OSError as exc:
-        raise ModelError(f"cannot read model file: {exc.strerror}", source=Source(path)) from None
-    try:
-        st = os.fstat(fd)
-        kind = _special(st.st_mode)
-        if kind:
-            raise ModelError(f"cannot read model file: it is {kind}, not a regular file",
-                             source=Source(path))
-        if st.st_size > MAX_FILE_BYTES:
-            raise _too_large(path, st.st_size)
-        chunks, total = [], 0
-        while True:
-            chunk = os.read(fd, min(1 << 20, MAX_FILE_BYTES + 1 - total))
-            if not chunk:
-                break
-            chunks.append(chunk)
-            total += len(chunk)
-            if total > MAX_FILE_BYTES:
-                raise _too_large(path, None)
-        return b"".join(chunks)
-    except OSError as exc:
-        raise ModelError(f"cannot read model file: {exc.strerror}", source=Source(path)) from None
-    finally:
-        os.close(fd)
-
-
-def _special(mode) -> str | None:
-    for test, kind in _FILE_KINDS:
-        if test(mode):
-            return kind
-    return None if stat.S_ISREG(mode) else "a special file"
-
-
-def _too_large(file, size) -> ModelError:
-    got = f"{size} bytes" if size is not None else "more than that"
-    return ModelError(f"model file too large ({got}; the limit is {MAX_FILE_BYTES} bytes)",
-                      source=Source(file))
-
-
-def _where(data: bytes, offset: int) -> tuple[int, int]:
-    """1-based line and column (in characters) of byte ``offset``."""
-    start = data.rfind(b"\n", 0, offset) + 1
-    line = data.count(b"\n", 0, offset) + 1
-    return line, len(data[start:offset].decode("utf-8", "replace")) + 1
-
-
-def _decode(data: bytes, file: str) -> str:
-    for boms, enc in (((codecs.BOM_UTF32_LE, codecs.BOM_UTF32_BE), "UTF-32"),
-                      ((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE), "UTF-16")):
-        if data.startswith(boms):
-            raise ModelError(f"the file is {enc} text (it starts with a {enc} byte-order "
-                             "mark); model files are UTF-8: save it as UTF-8",
-                             source=Source(file, 1, 1))
-    if data.startswith(codecs.BOM_UTF8):
-        data = data[len(codecs.BOM_UTF8):]
-    nul = data.find(b"\0")
-    if nul >= 0:
-        line, col = _where(data, nul)
-        head = data[:4096]
-        if len(head) >= 4 and (head[1::2].count(0) > 0.4 * len(head[1::2]) or
-                               head[0::2].count(0) > 0.4 * len(head[0::2])):
-            what = "looks like UTF-16 text (every other byte is NUL)"
-        else:
-            what = "is a binary file, not text"
-        raise ModelError(f"the file {what}: a NUL byte at line {line}, column {col}; model "
-                         "files are UTF-8 text", source=Source(file, line, col))
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line, col = _where(data, exc.start)
-        byte = data[exc.start]
-        hint = ""
-        try:
-            data.decode("cp1252")
-            hint = " (Latin-1 or Windows-1252 text?)"
-        except UnicodeDecodeError:
-            pass
-        raise ModelError(f"the file is not UTF-8: byte 0x{byte:02x} at line {line}, column "
-                         f"{col} is not valid UTF-8{hint}; save the file as UTF-8",
-                         source=Source(file, line, col)) from None
-
-
-# == YAML text to nodes =========================================================================
 def loads(text: str | bytes, file: str = "<string>") -> ModelSpec:
     """Parse model-file text (``str``, or UTF-8 ``bytes``); see :func:`load`."""
-    if not isinstance(text, (str, bytes, bytearray)):
-        raise TypeError(f"model text must be str or bytes, not {type(text).__name__}")
-    if isinstance(text, (bytes, bytearray)):
-        if len(text) > MAX_FILE_BYTES:
-            raise _too_large(file, len(text))
-        text = _decode(bytes(text), file)
-    elif len(text) > MAX_FILE_BYTES:
-        raise _too_large(file, None)
-    if text.startswith("\ufeff"):
-        text = text[1:]
-    bad = _NON_PRINTABLE.search(text)
-    if bad:
-        line = text.count("\n", 0, bad.start()) + 1
-        col = bad.start() - (text.rfind("\n", 0, bad.start()) + 1) + 1
-        raise ModelError(f"control character U+{ord(bad.group()):04X} at line {line}, column "
-                         f"{col}: the file is not plain text (a binary file?)",
-                         source=Source(file, line, col))
-    root = compose(text, file)
+    root = compose(text_of(text, file), file)
     from .units import apply_units
     return apply_units(_Reader(file).model(root))     # numbers with a unit, in SI
-
-
-def _mark(file, mark) -> Source:
-    return Source(file, mark.line + 1, mark.column + 1)
-
-
-def _tag_text(tag: str) -> str:
-    return "!!" + tag[len("tag:yaml.org,2002:"):] if tag.startswith("tag:yaml.org,2002:") \
-        else tag
-
-
-def compose(text: str, file: str = "<string>"):
-    """The root node of ``text`` (None for an empty file), composed from the parser's
-    events without recursion.
-
-    Refuses, with file, line and column: anchors and aliases (a model never needs them,
-    and a kilobyte of aliases can expand to gigabytes), explicit tags (``!!python/object``
-    and every other), collections nested deeper than :data:`MAX_NESTING`, a second
-    document, and invalid YAML.
-    """
-    resolver = yaml.resolver.Resolver()
-    stack: list = []            # open collections
-    keys: list = []             # for each open mapping, its key awaiting a value
-    root, documents = None, 0
-
-    def fail(message, mark):
-        return ModelError(message, source=_mark(file, mark))
-
-    def add(node):
-        nonlocal root
-        if not stack:
-            root = node
-            return
-        parent = stack[-1]
-        if isinstance(parent, yaml.SequenceNode):
-            parent.value.append(node)
-        elif keys[-1] is None:
-            keys[-1] = node
-        else:
-            parent.value.append((keys[-1], node))
-            keys[-1] = None
-
-    try:
-        for ev in yaml.parse(text, Loader=_SAFE_LOADER):
-            cls = type(ev)
-            if cls is yaml.ScalarEvent or cls is yaml.SequenceStartEvent or \
-                    cls is yaml.MappingStartEvent:
-                if ev.anchor is not None:
-                    raise fail(f"YAML anchors ('&{ev.anchor}') are not allowed in model "
-                               "files (nor aliases: write each value out)", ev.start_mark)
-                if ev.tag is not None and ev.tag != "!":
-                    raise fail(f"YAML tags ('{_tag_text(ev.tag)}') are not allowed in model "
-                               "files: values are plain numbers, names and expressions",
-                               ev.start_mark)
-                if cls is yaml.ScalarEvent:
-                    add(yaml.ScalarNode(resolver.resolve(yaml.ScalarNode, ev.value, ev.implicit),
-                                        ev.value, ev.start_mark, ev.end_mark, style=ev.style))
-                    continue
-                if len(stack) >= MAX_NESTING:
-                    raise fail(f"YAML nested too deeply (more than {MAX_NESTING} levels)",
-                               ev.start_mark)
-                node_cls = yaml.SequenceNode if cls is yaml.SequenceStartEvent \
-                    else yaml.MappingNode
-                node = node_cls(resolver.resolve(node_cls, None, ev.implicit), [],
-                                ev.start_mark, ev.end_mark, flow_style=ev.flow_style)
-                add(node)
-                stack.append(node)
-                if node_cls is yaml.MappingNode:
-                    keys.append(None)
-            elif cls is yaml.SequenceEndEvent or cls is yaml.MappingEndEvent:
-                node = stack.pop()
-                node.end_mark = ev.end_mark
-                if isinstance(node, yaml.MappingNode):
-                    keys.pop()
-            elif cls is yaml.AliasEvent:
-                raise fail(f"YAML aliases ('*{ev.anchor}') are not allowed in model files "
-                           "(nor anchors: write each value out)", ev.start_mark)
-            elif cls is yaml.DocumentStartEvent:
-                documents += 1
-                if documents > 1:
-                    raise fail("a model file holds one YAML document; this is a second one",
-                               ev.start_mark)
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        problem = exc.problem or exc.context or "invalid YAML"
-        # libyaml scans a flow collection ahead, and gives up at 1000 levels before the
-        # events reach the check above
-        message = f"YAML nested too deeply (more than {MAX_NESTING} levels)" \
-            if "maximum nesting depth" in problem else f"invalid YAML: {problem}"
-        raise ModelError(message,
-                         source=_mark(file, mark) if mark is not None else Source(file)) from None
-    except yaml.YAMLError as exc:            # the reader's errors carry no mark
-        raise ModelError(f"invalid YAML: {exc}", source=Source(file)) from None
-    return root
 
 
 # == nodes to a ModelSpec =======================================================================
@@ -368,85 +148,11 @@ def _suggest(key: str, allowed) -> str:
     return f" ({hint}expected one of: {', '.join(allowed)})"
 
 
-def _wrap(text: str) -> str:
-    """``text`` as a factor of a product: as it is when it is a name or a number."""
-    return text if _IDENT.match(text) or _UNSIGNED_NUMBER.match(text) else f"({text})"
-
-
-def diode_resistor_name(name: str) -> str:
-    """The resistor of diode ``name``: ``Rd`` and the name without a leading ``D``
-    (``D3`` -> ``Rd3``, ``DQ1`` -> ``RdQ1``, ``X`` -> ``RdX``)."""
-    return "Rd" + (name[1:] if len(name) > 1 and name[0] == "D" else name)
-
-
-def mosfet_resistor_name(name: str) -> str:
-    """The channel resistor of MOSFET ``name``: ``Ron`` and the name without a leading
-    ``Q`` or ``M`` (``Q1`` -> ``Ron1``, ``HS`` -> ``RonHS``)."""
-    return "Ron" + (name[1:] if len(name) > 1 and name[0] in "QM" else name)
-
-
-def body_diode_name(name: str) -> str:
-    """The body diode of MOSFET ``name``: ``D`` and the name (``Q1`` -> ``DQ1``; its
-    resistor is then ``RdQ1``)."""
-    return "D" + name
-
-
-def expand_diode(name, anode, cathode, V_f, R_d, *, resistor=None, where=Source()):
-    """The primitives of a diode: ``(elements, switches, bonds)``.
-
-    A 1-junction ``name`` switched by a diode switch ``name`` (it conducts along its
-    bonds' direction, anode to cathode), and a resistor (default
-    :func:`diode_resistor_name`) with the law ``e = V_f + R_d*f``. Its bonds, in this
-    order: ``anode -> name``, ``name -> cathode`` (none to a terminal that is
-    :data:`GROUND`), ``name -> resistor``. Bonds are ``(tail, head)`` pairs.
-
-    >>> els, sws, bonds = expand_diode("D3", "A", "rail", "V_f", "R_d")
-    >>> [(e.name, e.type, e.switch, e.law) for e in els]
-    [('D3', '1', 'D3', None), ('Rd3', 'R', None, 'e = V_f + R_d*f')]
-    >>> [(w.name, w.kind) for w in sws], bonds
-    ([('D3', 'diode')], [('A', 'D3'), ('D3', 'rail'), ('D3', 'Rd3')])
-    """
-    r = resistor or diode_resistor_name(name)
-    elements = [ElementSpec(name, "1", switch=name, source=where),
-                ElementSpec(r, "R", law=f"e = {_wrap(V_f)} + {_wrap(R_d)}*f", source=where)]
-    bonds = ([(anode, name)] if anode != GROUND else []) + \
-        ([(name, cathode)] if cathode != GROUND else []) + [(name, r)]
-    return elements, [SwitchSpec(name, "diode", (), where)], bonds
-
-
-def expand_mosfet(name, drain, source, gate, R_on, V_f=None, R_d=None, *, resistor=None,
-                  body_diode=None, where=Source()):
-    """The primitives of a MOSFET with (when ``V_f`` and ``R_d`` are given) its body diode.
-
-    The channel: a 1-junction ``name`` switched by the switch ``gate`` (a pwm or table
-    switch of the model), with a resistor of value ``R_on`` (default
-    :func:`mosfet_resistor_name`); its bonds ``drain -> name``, ``name -> source``
-    (none to :data:`GROUND`), ``name -> resistor``. Then the body diode, a diode (see
-    :func:`expand_diode`) from source to drain named :func:`body_diode_name`.
-
-    >>> els, sws, bonds = expand_mosfet("Q1", "A", "ground", "Q", "R_on", "V_f", "R_d")
-    >>> [e.name for e in els], [w.name for w in sws]
-    (['Q1', 'Ron1', 'DQ1', 'RdQ1'], ['DQ1'])
-    >>> bonds
-    [('A', 'Q1'), ('Q1', 'Ron1'), ('DQ1', 'A'), ('DQ1', 'RdQ1')]
-    """
-    r = resistor or mosfet_resistor_name(name)
-    elements = [ElementSpec(name, "1", switch=gate, source=where),
-                ElementSpec(r, "R", value=R_on, source=where)]
-    bonds = ([(drain, name)] if drain != GROUND else []) + \
-        ([(name, source)] if source != GROUND else []) + [(name, r)]
-    switches = []
-    if V_f is not None:
-        d_els, switches, d_bonds = expand_diode(body_diode or body_diode_name(name),
-                                                source, drain, V_f, R_d, where=where)
-        elements += d_els
-        bonds += d_bonds
-    return elements, switches, bonds
-
-
 class _Reader:
-    def __init__(self, file: str):
+    def __init__(self, file: str, included_from: Source | None = None):
         self.file = file
+        #: where the model that includes this file names it (None: not an included file)
+        self.included_from = included_from
         self.errors: list[ModelError] = []
         self.params: dict[str, ParameterSpec] = {}
         self.device_switches: list[SwitchSpec] = []
@@ -465,7 +171,7 @@ class _Reader:
 
     def at(self, node) -> Source:
         """A place in the text: file, line and column."""
-        return _mark(self.file, node.start_mark)
+        return self.src(node)
 
     def fail(self, msg, node, element=None):
         self.errors.append(ModelError(msg, source=self.src(node), element=element))
@@ -615,6 +321,8 @@ class _Reader:
             or os.path.basename(self.file)
         desc = self.text(sections["description"], "'description'") \
             if "description" in sections else ""
+        if "include" in sections:
+            self.include(sections["include"])
         self.parameters(sections.get("parameters"))
         elements = self.elements(sections.get("elements"))
         bonds = self.bonds(sections.get("bonds"))
@@ -626,6 +334,118 @@ class _Reader:
         return ModelSpec(str(name), tuple(self.params.values()), tuple(elements), tuple(bonds),
                          tuple(signals), tuple(switches), file=self.file,
                          description=desc or "", efficiency=efficiency)
+
+    def include(self, node) -> None:
+        """``include: file`` (or a list of files): parameter files, read before the model's
+        own parameters, which may not redefine theirs.
+
+        An included file is a model file that holds ``bondgraph``, ``description`` and
+        ``parameters`` only. It is named by a relative path, in the including file's
+        folder or below it (no absolute path, no ``..``, no symbolic link out of the
+        folder), ending in ``.yaml`` or ``.yml``; it is read as a model file is (a regular
+        file, UTF-8, within :data:`MAX_FILE_BYTES`). It cannot include another.
+        """
+        items = node.value if isinstance(node, yaml.SequenceNode) else [node]
+        if self.included_from is not None:
+            self.fail(f"an included file cannot include another (this file is included "
+                      f"at {self.included_from})", node)
+            return
+        if len(items) > MAX_INCLUDES:
+            self.fail(f"too many included files ({len(items)}; the limit is {MAX_INCLUDES})",
+                      node)
+            return
+        seen = {}
+        for item in items:
+            rel = self.name(item, "'include'")
+            if rel is None:
+                continue
+            path = self.include_path(rel, item)
+            if path is None:
+                continue
+            if path in seen:
+                self.fail(f"'{rel}' is already included (at line {seen[path]})", item)
+                continue
+            seen[path] = item.start_mark.line + 1
+            sub = _Reader(path, included_from=self.src(item))
+            try:
+                data = read_bytes(path)
+            except ModelError as exc:       # not a regular file, unreadable: at the include
+                self.fail(f"include '{rel}': {exc.message}", item)
+                continue
+            try:
+                root = compose(text_of(data, path), path)
+                if root is None:
+                    raise ModelError("empty included file", source=Source(path, 1, 1))
+                sub.included(root)
+            except ModelErrors as exc:
+                self.errors += exc.errors
+                continue
+            except ModelError as exc:
+                self.errors.append(exc)
+                continue
+            self.errors += sub.errors
+            for p in sub.params.values():
+                first = self.params.get(p.name)
+                if first is not None:
+                    self.errors.append(ModelError(
+                        f"parameter '{p.name}' is defined in two included files (first at "
+                        f"{first.source})", source=p.source, element=p.name))
+                    continue
+                self.params[p.name] = p
+
+    def include_path(self, rel: str, node) -> str | None:
+        """The file ``include: rel`` names, or None after an error (see :meth:`include`)."""
+        if self.file.startswith("<"):
+            self.fail("'include' needs the model to be read from a file (bondgraph.load), "
+                      "which locates the included file", node)
+            return None
+        parts = rel.replace("\\", "/").split("/")
+        if os.path.isabs(rel) or rel.startswith(("~", "/", "\\")) or ":" in rel:
+            self.fail(f"include '{rel}': name the file by a path relative to this file's "
+                      "folder", node)
+            return None
+        if ".." in parts or "\\" in rel:
+            self.fail(f"include '{rel}': the file must be in this file's folder or below it "
+                      "(no '..', and '/' between folders)", node)
+            return None
+        if not rel.endswith((".yaml", ".yml")):
+            self.fail(f"include '{rel}': an included file is a model file, named "
+                      "'<name>.yaml' or '<name>.yml'", node)
+            return None
+        folder = os.path.dirname(os.path.abspath(self.file))
+        path = os.path.normpath(os.path.join(folder, rel))
+        real, real_folder = os.path.realpath(path), os.path.realpath(folder)
+        if os.path.commonpath([real, real_folder]) != real_folder:
+            self.fail(f"include '{rel}': the file is outside this file's folder (through a "
+                      "symbolic link)", node)
+            return None
+        if not os.path.exists(path):
+            self.fail(f"include '{rel}': no such file ({path})", node)
+            return None
+        return path
+
+    def included(self, root) -> None:
+        """An included file's content: its version and parameters (see :meth:`include`)."""
+        top = self.mapping(root, "an included file")
+        sections = {}
+        for key, knode, vnode in top:
+            if key == "include":
+                self.fail(f"an included file cannot include another (this file is included "
+                          f"at {self.included_from})", knode)
+            elif key not in INCLUDED_KEYS:
+                self.fail(f"'{key}' in an included file: it holds "
+                          f"{', '.join(INCLUDED_KEYS)} only (the including model has the "
+                          "rest)", knode)
+            sections[key] = vnode
+        version = sections.get("bondgraph")
+        if version is None:
+            self.fail(f"missing 'bondgraph: {FORMAT_VERSION}' format version", root)
+        elif not isinstance(version, yaml.ScalarNode) or version.value != str(FORMAT_VERSION):
+            self.fail(f"unsupported format version (this is version {FORMAT_VERSION})",
+                      version)
+        if "description" in sections:
+            self.text(sections["description"], "'description'")
+        self.parameters(sections.get("parameters"))
 
     def efficiency(self, node):
         if node is None:
@@ -650,6 +470,12 @@ class _Reader:
         for name, knode, vnode in self.mapping(node, "parameters"):
             unit = None
             what = f"parameter '{name}'"
+            first = self.params.get(name)
+            if first is not None:
+                self.fail(f"{what} is already defined in {first.source} (an included file); "
+                          "a model cannot redefine it: give it another name, or change its "
+                          "value with --set", knode, name)
+                continue
             if isinstance(vnode, yaml.MappingNode):
                 fields = {k: v for k, _, v in self.mapping(vnode, what, PARAMETER_KEYS,
                                                              element=name)}
@@ -711,13 +537,49 @@ class _Reader:
                     flag = self.boolean(fv, f"'{key}'", name)
                     if flag is not None:
                         fields[key] = flag
+                elif key == "at":
+                    fields[key] = (self.name(fv, "'at'", name), fv)
+                elif key == "between":
+                    fields[key] = (self.pair(fv, name), fv)
                 elif key == "description":
                     self.text(fv, "'description'", name)
             if etype is None:
                 continue
+            placed = {k: fields.pop(k) for k in ("at", "between") if k in fields}
+            if placed:
+                self.placement(name, str(etype), placed, src)
             out.append(ElementSpec(name, str(etype), source=src,
                                    **{k: v for k, v in fields.items() if k != "type"}))
         return out
+
+    def pair(self, node, element):
+        """``between``: a list of two names, ``[from, to]``."""
+        if not isinstance(node, yaml.SequenceNode) or len(node.value) != 2:
+            got = f"{len(node.value)} items" if isinstance(node, yaml.SequenceNode) \
+                else _shown(node)
+            self.fail(f"'between' must be a list of two names, [from, to], got {got}", node,
+                      element)
+            return None
+        ends = tuple(self.name(x, "'between'", element) for x in node.value)
+        return None if None in ends else ends
+
+    def placement(self, name, etype, placed, src) -> None:
+        """The bonds the element places with ``at`` or ``between``
+        (:func:`~bondgraph.devices.placed_bonds`); they stand in the bond list as a
+        device's do."""
+        if len(placed) == 2:
+            self.fail("give 'at' or 'between', not both", placed["between"][1], name)
+            return
+        (key, (value, node)), = placed.items()
+        if value is None:
+            return                      # reported by the readers
+        try:
+            bonds = placed_bonds(name, etype, **{key: value})
+        except ValueError as exc:
+            self.fail(str(exc), node, name)
+            return
+        if bonds:
+            self.device_bonds[name] = [(t, h, src) for t, h in bonds]
 
     def device(self, name, kind, items, src, knode) -> list:
         """Expand a device shorthand (``type: diode`` or ``type: mosfet``) in place."""
@@ -779,10 +641,11 @@ class _Reader:
         return elements
 
     def bonds(self, node) -> list:
-        """The bonds: ``tail -> head`` text, ``{from:, to:, name:}``, or the name of a device,
-        which stands for the bonds it makes. A MOSFET's body diode is a device of its own:
-        its bonds follow the MOSFET's unless the list names it. The bonds of a device the
-        list does not name follow the list, in the order of the devices. Unnamed bonds are
+        """The bonds: ``tail -> head`` text, ``{from:, to:, name:}``, or the name of a device
+        or of an element placed with ``at`` or ``between``, which stands for the bonds it
+        makes. A MOSFET's body diode is a device of its own: its bonds follow the MOSFET's
+        unless the list names it. The bonds of the elements and devices the list does not
+        name follow the list, in the order of the elements. Unnamed bonds are
         ``b<position>``."""
         out = []
         items = []
@@ -812,7 +675,7 @@ class _Reader:
                 if isinstance(item, yaml.ScalarNode) and item.value.strip() in self.device_bonds:
                     device = item.value.strip()
                     if device in placed:
-                        raise ModelError(f"the bonds of device '{device}' are already placed "
+                        raise ModelError(f"the bonds of '{device}' are already placed "
                                          f"(at line {placed[device]})", source=src,
                                          element=device)
                     place(device, src.line)

@@ -9,21 +9,8 @@
 bondgraph: 1
 name: knee_full
 description: Fig. 2 bond graph with the configuration-dependent linkage Jacobian (eqs. 1, 2, 5).
+include: tucker_fite/table1.yaml       # Table I
 parameters:
-  # Table I
-  L1: {value: 0.303, unit: m}
-  L2: {value: 0.064, unit: m}
-  alpha_o: {value: 2.21, unit: rad}
-  kt: {value: 6.03e-2, unit: N m/A}
-  kl: {value: 3.2e-4, unit: m/rad}
-  Lm: {value: 3.29e-4, unit: H}
-  Rm: {value: 1.6, unit: ohm}
-  Jm: {value: 1.46e-5, unit: kg m^2}
-  ml: {value: 1.04, unit: kg}
-  Jk: {value: 0.15, unit: kg m^2}
-  bm: {value: 6.2e-5, unit: N m s/rad}
-  bl: {value: 0.0, unit: kg/s}
-  bk: {value: 0.0, unit: N m s/rad}
   # Inputs and initial values (not in the paper; override with --set)
   V: {value: 0.0, unit: V}              # motor terminal voltage (0: leads shorted)
   tau_ext: {value: 10.0, unit: N m}     # torque imposed at the knee

@@ -137,7 +137,8 @@ def test_junction_rules_and_mode_on_pwm_braking():
     _, _, on = _strokes_at(spec, {})
     _, _, off = _strokes_at(spec, {"Q": False})
     changed = {b for b in on if stroke_end(on[b]) != stroke_end(off[b])}
-    assert changed and changed <= {"b10", "b11", "b12", "b13"}   # bonds at Q1 and Q2
+    at_channels = {b.name for b in spec.bonds if {b.tail, b.head} & {"Q1", "Q2"}}
+    assert len(at_channels) == 4 and changed and changed <= at_channels
     nodes, _ = parse_dot(to_dot(spec, {"Q": False}))
     assert nodes["Q1"]["label"] == "1:Q1 [switch Q off]"
     assert nodes["D3"]["label"] == "1:D3 [switch D3 on]"

@@ -150,6 +150,9 @@ BAD_MODEL_CASES = [
     ("description_list.yaml", 3, None, None, "'description' must be text, got a list"),
     ("not_a_mapping.yaml", 1, None, None, "the model file must be a mapping"),
     ("device_missing_terminal.yaml", 9, None, "D1", "a diode needs 'cathode'"),
+    ("between_on_one_port.yaml", 7, None, "R", "a one-port (R) has one bond: place it with "
+                                               "'at: <junction>'"),
+    ("include_outside.yaml", 3, 10, None, "the file must be in this file's folder or below it"),
     ("<deep_expression>", 7, None, "R", "nested too deeply (more than 100 parentheses"),
     ("<long_expression>", 7, None, "R", "expression too long (20001 characters"),
     ("<sign_run>", 7, None, "R", "more than 100 signs in a row"),
@@ -369,26 +372,41 @@ def _without_source(x):
     return {k: v for k, v in vars(x).items() if k != "source"}
 
 
+def _by_ends(spec, signals):
+    """``signals`` with a bond's (``b6.e``) named by its ends (``B->coil.e``): the two files
+    number their bonds in other orders."""
+    ends = {bd.name: f"{bd.tail}->{bd.head}" for bd in spec.bonds}
+    out = {}
+    for key, value in dict(signals).items():
+        owner, dot, var = key.rpartition(".")
+        out[f"{ends.get(owner, owner)}{dot}{var}" if dot else key] = value
+    return out
+
+
 def test_pwm_braking_devices_are_exactly_the_primitives():
     new, old = load(BRAKING), load(PRIMITIVES)
     assert {e.name: _without_source(e) for e in new.elements} == \
         {e.name: _without_source(e) for e in old.elements}
     assert [_without_source(w) for w in new.switches] == [_without_source(w) for w in old.switches]
+    # Table I comes from the included file, first, as the old file listed it
     assert new.parameters == tuple(p.__class__(p.name, p.value, q.source, p.unit)
                                    for p, q in zip(old.parameters, new.parameters))
-    # the same bonds in the same order: the same bond names ('b14.e' is DQ1 -> A in both)
-    assert [(b.name, b.tail, b.head) for b in new.bonds] == \
-        [(b.name, b.tail, b.head) for b in old.bonds]
-    # only the order of the elements differs (a MOSFET's parts are together)
-    assert [e.name for e in new.elements] != [e.name for e in old.elements]
+    table1 = os.path.join(MODELS, "tucker_fite", "table1.yaml")
+    assert [p.name for p in new.parameters if p.source.file == table1] == \
+        ["L1", "L2", "alpha_o", "kt", "kl", "Lm", "Rm", "Jm", "ml", "Jk", "bm", "bl", "bk"]
+    # the same bonds; at/between place them in the order of the elements
+    assert sorted((b.tail, b.head) for b in new.bonds) == \
+        sorted((b.tail, b.head) for b in old.bonds)
+    assert [(b.tail, b.head) for b in new.bonds][5:9] == \
+        [("B", "coil"), ("coil", "A"), ("coil", "Rm"), ("coil", "Lm")]
     assert new.efficiency == old.efficiency.__class__(**{**vars(old.efficiency),
                                                         "source": new.efficiency.source})
-    # and the file is shorter: the circuit (switches, elements, bonds) by a third
+    # and the file is half as long as it was (117 lines), its circuit part too
     def circuit(path):
         lines = open(path).read().splitlines()
         return len(lines) - next(i for i, l in enumerate(lines) if l.startswith("switches:"))
-    assert circuit(BRAKING) <= 0.7 * circuit(PRIMITIVES)
-    assert len(open(BRAKING).readlines()) <= len(open(PRIMITIVES).readlines()) - 20
+    assert circuit(BRAKING) <= 0.5 * circuit(PRIMITIVES)
+    assert len(open(BRAKING).readlines()) <= 0.5 * len(open(PRIMITIVES).readlines())
 
 
 @pytest.mark.parametrize("mode", [{}, {"Q": False}, {"Q": False, "DQ1": False, "DQ2": False},
@@ -401,7 +419,7 @@ def test_pwm_braking_devices_derive_identical_equations(mode):
     a, b = derive(old, mode), derive(new, mode)
     assert a.x == b.x and a.u == b.u
     assert a.rhs == b.rhs and a.E == b.E and a.f == b.f
-    assert dict(a.observed) == dict(b.observed)
+    assert _by_ends(old, a.observed) == _by_ends(new, b.observed)
     assert a.supplies == b.supplies and a.dissipators == b.dissipators
     assert a.storages == b.storages
 
@@ -421,7 +439,8 @@ def test_pwm_braking_devices_simulate_to_identical_numbers():
     a, b = simulate(old, 0.002).summary(), simulate(new, 0.002).summary()
     assert a["success"] and b["success"]
     for key in ("final", "mean", "rms", "min", "max", "t_min", "t_max"):
-        assert a[key] == pytest.approx(b[key], rel=1e-12, abs=1e-15), key
+        assert _by_ends(old, a[key]) == pytest.approx(_by_ends(new, b[key]), rel=1e-12,
+                                                      abs=1e-15), key
     assert _flat(a["energy"]) == pytest.approx(_flat(b["energy"]), rel=1e-12, abs=1e-15)
     assert _flat(a["efficiency"]) == pytest.approx(_flat(b["efficiency"]), rel=1e-12)
     assert a["efficiency"]["definition"] == b["efficiency"]["definition"]
@@ -544,7 +563,7 @@ def test_device_clashes_are_errors(capsys, tmp_path):
     f.write_text((DIODE % "  D1: {type: diode, anode: j, cathode: ground, V_f: V0, R_d: Rd}\n")
                  .replace("j -> C]", "j -> C, D1, D1]"))
     code, _, err = run_cli(capsys, "check", str(f))
-    assert code == 2 and "element 'D1': the bonds of device 'D1' are already placed" in err
+    assert code == 2 and "element 'D1': the bonds of 'D1' are already placed" in err
 
 
 def test_the_expansion_functions_are_the_loaders():
@@ -558,7 +577,7 @@ def test_the_expansion_functions_are_the_loaders():
 
 
 def test_shipped_models_still_load_and_check(capsys):
-    for name in sorted(os.listdir(MODELS)):
+    for name in sorted(n for n in os.listdir(MODELS) if n.endswith(".yaml")):
         code, out, err = run_cli(capsys, "check", os.path.join(MODELS, name))
         assert code == 0, (name, err)
 

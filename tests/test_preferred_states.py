@@ -15,12 +15,11 @@ from bondgraph.causality import assign_causality
 from bondgraph.cli import main
 from bondgraph.graph import build_graph
 from bondgraph.model import Model
-from tests.helpers import nocol
+from tests.helpers import model_text, nocol
 
 MODELS = os.path.join(os.path.dirname(__file__), "..", "models")
 FULL = os.path.join(MODELS, "knee_full.yaml")
-with open(FULL, encoding="utf-8") as fh:
-    FULL_TEXT = fh.read()
+FULL_TEXT = model_text("knee_full")       # Table I written in: the tests load copies
 JK_LINE = "  Jk:      {type: I, value: Jk, initial: Jk*omega0, state: true}"
 assert JK_LINE in FULL_TEXT
 
@@ -166,8 +165,7 @@ def test_an_initial_value_on_a_slaved_storage_is_an_error_not_ignored(tmp_path, 
     """Without switches a storage in derivative causality never carries a state: an
     'initial' on it would be silently dropped (pwm_swing.yaml's Jm had one)."""
     from bondgraph.cli import main
-    src = os.path.join(MODELS, "knee_full.yaml")
-    text = open(src).read()
+    text = model_text("knee_full")
     assert "  Jm:      {type: I, value: Jm}\n" in text
     path = tmp_path / "k.yaml"
     path.write_text(text.replace("  Jm:      {type: I, value: Jm}\n",

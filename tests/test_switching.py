@@ -19,6 +19,7 @@ import pytest
 from bondgraph import JumpWarning, Model, compile_model, load, simulate
 from tests.reference import knee as ref
 from tests.reference.ngspice import run_braking
+from tests.helpers import model_text
 
 MODELS = os.path.join(os.path.dirname(__file__), "..", "models")
 BRAKING = load(os.path.join(MODELS, "pwm_braking.yaml"))
@@ -241,9 +242,9 @@ def test_swing_braked_by_pwm_balances_energy():
 
 def test_floating_node_is_reported_with_a_hint(tmp_path):
     """Without the leakage resistors the motor terminals float when every switch is off."""
-    src = open(os.path.join(MODELS, "pwm_braking.yaml")).read()
-    for line in ("  leakA:   {type: R, value: R_leak}\n", "  leakB:   {type: R, value: R_leak}\n",
-                 "  - A -> leakA\n", "  - B -> leakB\n"):
+    src = model_text("pwm_braking")
+    for line in ("  leakA:   {type: R, value: R_leak, at: A}\n",
+                 "  leakB:   {type: R, value: R_leak, at: B}\n"):
         assert line in src
         src = src.replace(line, "")
     f = tmp_path / "noleak.yaml"

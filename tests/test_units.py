@@ -19,7 +19,7 @@ from bondgraph.model import Model
 from bondgraph.units import (DIMENSIONLESS, Dimension, apply_units, check_units, infer_units,
                              to_si)
 from bondgraph.yamlio import load
-from tests.helpers import nocol
+from tests.helpers import model_text, nocol
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 MODELS = sorted((ROOT / "models").glob("*.yaml"))
@@ -286,7 +286,7 @@ def test_unit_kg_on_a_resistance_fails_naming_the_element_and_both_units():
 
 
 def test_the_shipped_knee_with_a_resistance_in_kg_fails():
-    text = (ROOT / "models" / "knee_full.yaml").read_text().replace(
+    text = model_text("knee_full").replace(
         "Rm: {value: 1.6, unit: ohm}", "Rm: {value: 1.6, unit: kg}")
     with pytest.raises(ModelError, match=r"knee.yaml:\d+:\d+: element 'Rm': .*kg.*ohm"):
         check_units(apply_units(loads(text, file="knee.yaml")))
@@ -304,7 +304,7 @@ def test_the_shipped_knee_with_a_resistance_in_kg_fails():
 def test_the_element_that_disagrees_with_its_neighbours_is_blamed(old, new, blamed, units):
     """A rotor inertia in kg contradicts the gyrator, the screw and the friction beside it:
     one error, on the inertia, not one on each neighbour."""
-    text = (ROOT / "models" / "knee_full.yaml").read_text()
+    text = model_text("knee_full")
     assert old in text
     with pytest.raises(ModelError) as info:
         check_units(apply_units(loads(text.replace(old, new), file="knee.yaml")))
