@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import signal
 import sys
@@ -210,6 +211,10 @@ def cmd_simulate(args, out) -> int:
         raise ModelError("--samples and --dt: give one of them")
     signals = [s.strip() for s in args.signals.split(",") if s.strip()] if args.signals \
         else None
+    if not (math.isfinite(args.rtol) and 1e-14 <= args.rtol < 1.0):
+        raise ModelError(f"--rtol {args.rtol:g}: expected a tolerance in [1e-14, 1)")
+    if not (math.isfinite(args.atol) and args.atol > 0.0):
+        raise ModelError(f"--atol {args.atol:g}: expected a positive tolerance")
     spec = _load(args.model, overrides)
     from .results import check_output
     if args.out:
@@ -224,7 +229,7 @@ def cmd_simulate(args, out) -> int:
         warnings.simplefilter("always")
         try:
             res = simulate(spec, args.t_end, window=window, method=args.method,
-                           solver=args.solver, samples=samples or DEFAULT_SAMPLES, dt=args.dt,
+                           rtol=args.rtol, atol=args.atol, solver=args.solver, samples=samples or DEFAULT_SAMPLES, dt=args.dt,
                            signals=signals, limits=limits, progress=bar)
         finally:
             bar.close()
@@ -388,6 +393,11 @@ def _parser():
                    help="stiff integrator")
     s.add_argument("--solver", choices=("auto", "exact", "stiff"), default="auto",
                    help="switched models: exact piecewise-affine or stiff engine")
+    s.add_argument("--rtol", type=float, default=1e-9, metavar="R",
+                   help="relative tolerance of the stiff integrator and of its energy "
+                        "integrals (default %(default)g; the exact engine has none)")
+    s.add_argument("--atol", type=float, default=1e-11, metavar="A",
+                   help="absolute tolerance of the stiff integrator (default %(default)g)")
     s.add_argument("--quiet", action="store_true",
                    help="no progress bar (it shows on a terminal for runs over a second)")
     s.add_argument("--progress", action="store_true", help=argparse.SUPPRESS)
@@ -416,6 +426,8 @@ def _parser():
     r.add_argument("--json", action="store_true", help="print every number as JSON")
     from .draw import add_parser as add_draw_parser
     add_draw_parser(sub)
+    from .steady_cli import add_parser as add_steady_parser
+    add_steady_parser(sub)
     return ap
 
 
@@ -430,8 +442,9 @@ def _on_sigterm(signum, frame):
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     from .draw import cmd_draw
+    from .steady_cli import cmd_steady
     handler = {"check": cmd_check, "equations": cmd_equations, "simulate": cmd_simulate,
-               "regen": cmd_regen, "draw": cmd_draw}[args.command]
+               "regen": cmd_regen, "draw": cmd_draw, "steady": cmd_steady}[args.command]
     previous = None
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _on_sigterm)

@@ -2,9 +2,10 @@
 reproduction report (docs/reproduction.md, written by ``scripts/make_report.py``).
 
 Every number comes from the models in ``models/`` through the public API: the regeneration
-analysis (:mod:`bondgraph.regen`) for Figs. 5 and 8, simulations of ``pwm_braking.yaml``
-with exact window means for Figs. 7 and 9. The operating points the paper does not give
-(knee speed, capacitor voltage) are chosen here, stated in the report, and can be changed.
+analysis (:mod:`bondgraph.regen`) for Figs. 5 and 8, periodic steady states of
+``pwm_braking.yaml`` for Fig. 7 and its runs' exact window means for Fig. 9. The operating
+points the paper does not give (knee speed, capacitor voltage) are chosen here, stated in the
+report, and can be changed.
 
 Examples
 --------
@@ -22,6 +23,7 @@ from .analysis import realised_gamma, run_damping
 from .compiler import compile_model
 from .regen import regen_numbers
 from .simulation import simulate
+from .steady import periodic_steady_state
 from .yamlio import load
 
 __all__ = ["MODELS", "PAPER", "FIG7", "FIG9", "FIG9_VOLTAGES", "FREQUENCIES", "DUTIES",
@@ -70,24 +72,46 @@ def _pwm(point, f, d, overrides):
     return res
 
 
-def fig7_damping(frequencies=FREQUENCIES, duties=DUTIES, point=FIG7, overrides=None) -> dict:
+def _steady(point, f, d, overrides):
+    spec = load(os.path.join(MODELS, "pwm_braking.yaml"))
+    over = {**point, **(overrides or {}), "f_pwm": float(f), "duty": float(d)}
+    return periodic_steady_state(spec, overrides=over, hold=["Cuc"]).result
+
+
+def fig7_damping(frequencies=FREQUENCIES, duties=DUTIES, point=FIG7, overrides=None,
+                 method="steady") -> dict:
     """Fig. 7: the damping at the ball nut (kg/s) over switching frequency and duty.
 
-    Each point is one run of ``pwm_braking.yaml``: the mean braking force at the nut over
-    the mean nut speed in the window, ``k_theta**2 * mean(tau) / omega`` from exact window
-    means. Returns the grid with the ideal bounds at the nut: leads open (``beq``) and
-    shorted (``beq + keq**2/Rm``, without the MOSFETs' resistance).
+    Each point is the mean braking force at the nut over the mean nut speed,
+    ``k_theta**2 * mean(tau) / omega``, from exact means of ``pwm_braking.yaml``:
+
+    - ``method="steady"`` (default): over one period of the periodic steady state with
+      the capacitor held at ``V_uc0`` (:func:`bondgraph.steady.periodic_steady_state`);
+    - ``method="run"``: over the window ``WINDOW`` of a run from rest to ``T_END``, the
+      capacitor charging meanwhile (what a measurement, or ngspice, sees).
+
+    Returns the grid with the ideal bounds at the nut: leads open (``beq``) and shorted
+    (``beq + keq**2/Rm``, without the MOSFETs' resistance).
     """
+    if method not in ("steady", "run"):
+        raise ValueError(f"method must be 'steady' or 'run', not {method!r}")
     spec, values = _values("pwm_braking.yaml", {**point, **(overrides or {})})
     k2 = values["k_theta"] ** 2
-    grid = np.array([[run_damping(_pwm(point, f, d, overrides), "omega_k", WINDOW,
-                                  ratio=values["k_theta"]) for d in duties]
-                     for f in frequencies])
+    if method == "steady":
+        def damping(f, d):
+            return run_damping(_steady(point, f, d, overrides), "omega_k",
+                               ratio=values["k_theta"])
+    else:
+        def damping(f, d):
+            return run_damping(_pwm(point, f, d, overrides), "omega_k", WINDOW,
+                               ratio=values["k_theta"])
+    grid = np.array([[damping(f, d) for d in duties] for f in frequencies])
     return {"frequencies": np.asarray(frequencies, float).tolist(),
             "duties": np.asarray(duties, float).tolist(), "damping": grid.tolist(),
             "b_open": k2 * values["beq"],
             "b_short": k2 * (values["beq"] + values["keq"] ** 2 / values["Rm"]),
-            "point": dict(point), "window": list(WINDOW)}
+            "point": dict(point), "method": method,
+            "window": list(WINDOW) if method == "run" else None}
 
 
 def fig9_efficiency(duties=DUTIES, point=FIG9, overrides=None) -> dict:
@@ -227,7 +251,9 @@ Operating points the paper does not give, chosen here (`bondgraph.reproduction.F
 Fig. 7 at theta_k = {f7[theta_k]:g} rad, {f7[omega_k]:g} rad/s, the capacitor at {f7[V_uc0]:g} V
 (above the {emf7:.3g} V back-EMF, so the leads are open while the MOSFETs are off); Fig. 9 at
 {f9[omega_k]:g} rad/s ({emf9:.3g} V back-EMF), the capacitor at {f9[V_uc0]:g} V (the model file's)
-and at {v_lo:g} to {v_hi:g} V. Window means over [{w0:g}, {w1:g}] s of each run.
+and at {v_lo:g} to {v_hi:g} V. Fig. 7's points are periodic steady states with the capacitor
+held at its voltage (exact means over one period, `bondgraph.steady`); Fig. 9's are window means
+over [{w0:g}, {w1:g}] s of runs from rest.
 
 ## What does not reproduce, and why
 
@@ -277,7 +303,7 @@ def report(fig7=None, fig9=None) -> str:
         f7=fig7["point"], f9=fig9[0]["point"], emf7=v7["keq"] * fig7["point"]["omega_k"],
         emf9=v9["keq"] * fig9[0]["point"]["omega_k"],
         v_lo=fig9[0]["point"]["V_uc0"], v_hi=fig9[-1]["point"]["V_uc0"],
-        w0=fig7["window"][0], w1=fig7["window"][1], rm=vr["Rm"], tau=1e3 * PAPER["tau_e"],
+        w0=fig9[0]["window"][0], w1=fig9[0]["window"][1], rm=vr["Rm"], tau=1e3 * PAPER["tau_e"],
         rm_tau=rm["tau_e"], eta8=PAPER["fig8_eta"], g8=PAPER["fig8_gamma"],
         rm_fig8=rm["fig8"], r8=r8, g8_r=np.sqrt(r8) * (np.sqrt(1 + r8) - np.sqrt(r8)),
         f7max=PAPER["fig7_max"],

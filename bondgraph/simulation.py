@@ -303,7 +303,8 @@ def simulate(spec: ModelSpec, t_end: float, *, overrides: Mapping[str, float] | 
              window=None, samples=DEFAULT_SAMPLES, dt: float | None = None, signals=None,
              solver: str = "auto", method: str = "Radau", rtol: float = 1e-9,
              atol: float = 1e-11, max_step: float = np.inf, compiler=None,
-             limits: Limits | None = None, progress=None) -> SimResult:
+             limits: Limits | None = None, progress=None,
+             initial: Mapping[str, float] | None = None) -> SimResult:
     """Simulate ``spec`` from its initial values over ``[0, t_end]``.
 
     Parameters
@@ -335,6 +336,9 @@ def simulate(spec: ModelSpec, t_end: float, *, overrides: Mapping[str, float] | 
         grid of ``max_samples`` points, with a warning; the statistics stay exact.
     progress : callable, optional
         ``progress(t)``, called now and then with the time reached.
+    initial : mapping, optional
+        Start from these state values instead of the model's: state name (``p_Lm``,
+        ``theta_k``) or storage name (``Lm``) -> value; the other states keep theirs.
 
     Returns
     -------
@@ -354,7 +358,7 @@ def simulate(spec: ModelSpec, t_end: float, *, overrides: Mapping[str, float] | 
     if overrides:
         spec.with_parameters(overrides)              # names and types, located errors
     p = rt.parameter_vector(values)
-    x0 = rt.initial_state(p)
+    x0 = with_initial(rt, rt.initial_state(p), initial)
     t_end = float(t_end)
     validate(spec, dict(zip(rt.parameter_names, p.tolist())), switches=rt.switch_settings(p),
              initial=x0[:rt.n], state_names=rt.state_names, t_end=t_end, window=window)
@@ -385,6 +389,32 @@ def simulate(spec: ModelSpec, t_end: float, *, overrides: Mapping[str, float] | 
     return _result(run, out, win, t_end, t_eval is None and not thin, compiled.compile_seconds,
                    rt.n_derived - derived0, rt.n_loaded - loaded0,
                    dict(solver=solver, method=method, rtol=rtol, atol=atol, max_step=max_step))
+
+
+def state_index(rt, name: str) -> int:
+    """Index of a state named by itself (``q_Cuc``, ``theta_k``) or by its storage
+    (``Cuc``); a :class:`ModelError` naming the known ones otherwise."""
+    names = list(rt.state_names)
+    if name in names:
+        return names.index(name)
+    for prefix in ("p_", "q_"):
+        if prefix + name in names:
+            return names.index(prefix + name)
+    raise ModelError(f"'{name}' is not a state of the model (its states: "
+                     f"{', '.join(names)}; a storage in derivative causality has none)")
+
+
+def with_initial(rt, x0, initial) -> np.ndarray:
+    """``x0`` with the states ``initial`` names set (see :func:`simulate`)."""
+    if not initial:
+        return x0
+    x0 = np.array(x0, dtype=float)
+    for name, value in initial.items():
+        v = float(value)
+        if not np.isfinite(v):
+            raise ModelError(f"initial value of '{name}' is not finite ({v!r})")
+        x0[state_index(rt, str(name))] = v
+    return x0
 
 
 def _thinned(t_end, limits):

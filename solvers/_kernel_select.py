@@ -15,6 +15,7 @@ from ._kern_layout import (F_DT, F_REL, I_AUTO, I_FDA, I_FFL, I_FMF, I_FRF, I_FS
 
 SEL_OK, SEL_NEED_MODE, SEL_NEED_RESET, SEL_INCONSISTENT = 0, 1, 2, 3
 MAX_COMBO_BITS = 12
+EPS = 2.220446049250313e-16
 
 
 @njit(cache=True, inline="always")
@@ -107,14 +108,18 @@ def violators(F, I, mi, x, first=False, only=-1):
 
 @njit(cache=True, inline="always")
 def apply_reset(F, I, ri, x, out):
-    """``F[out:] = R F[x:] + r`` of reset ``ri``; True if the state changed.
+    """``F[out:] = R F[x:] + r`` of reset ``ri``; True if the state changed beyond its
+    noise (a few ulps, or the state noise at ``F[I_FSG:]`` set at the event): a reset
+    that only recomputes a constraint on a state carrying round-off is no jump.
 
     Only the rows listed in the reset's int entry are computed; the others
     are ``x_i -> x_i`` (what the dense product gives for a finite state).
     """
-    N = I[I_N] + I[I_M]
+    n = I[I_N]
+    N = n + I[I_M]
     base = I[I_FRF] + ri * (N * N + N)
     rb = I[I_IRI] + ri * I[I_LRI]
+    sg = I[I_FSG]
     for i in range(N):
         F[out + i] = F[x + i]
     changed = False
@@ -124,7 +129,10 @@ def apply_reset(F, I, ri, x, out):
         for k in range(N):
             s += F[base + i * N + k] * F[x + k]
         F[out + i] = s
-        changed = changed or s != F[x + i]
+        tol = 8.0 * EPS * max(abs(s), abs(F[x + i]))
+        if i < n:
+            tol = max(tol, F[sg + i])
+        changed = changed or abs(s - F[x + i]) > tol
     return changed
 
 
@@ -185,8 +193,14 @@ def select(F, I, old_key, forced, x, xc, two_phase, old_mi=-1):
                         violators(F, I, mf, x, True) != 0):
             mi = lookup_mode(I, hint)
             if mi >= 0 and violators(F, I, mi, x, True) == 0:
-                I[info] = hint
-                return SEL_OK
+                ok = True
+                if two_phase and hint != old_key:   # entered without a jump, as in phase 1
+                    ri = lookup_reset(I, old_key, hint)
+                    ok = ri >= 0 and (I[I[I_IRI] + I[I_LRI] * ri + 2] != 0 or
+                                      not apply_reset(F, I, ri, x, xc))
+                if ok:
+                    I[info] = hint
+                    return SEL_OK
     for phase in range(1, 3 if two_phase else 2):
         nv = 1
         I[vis] = forced
@@ -215,20 +229,34 @@ def select(F, I, old_key, forced, x, xc, two_phase, old_mi=-1):
                     apply_reset(F, I, ri, x, xc)
                     xs = xc
             v = violators(F, I, mi, xs)
-            if v == 0:
+            jump = False
+            if v == 0 and phase == 1 and two_phase and key != old_key:
+                # phase 1 admits a mode entered without a jump only
+                ri = lookup_reset(I, old_key, key)
+                if ri < 0:
+                    I[info] = old_key
+                    I[info + 1] = key
+                    return SEL_NEED_RESET
+                if I[I[I_IRI] + I[I_LRI] * ri + 2] == 0:
+                    jump = apply_reset(F, I, ri, x, xc)
+            if v == 0 and not jump:
                 I[info] = key
                 if phase == 1:
                     memo_put(I, old_mi, forced, key)
                 return SEL_OK
             if not combos:
-                v &= auto_mask
-                involved |= v
-                key = key ^ v
-                it += 1
-                seen = v == 0 or it >= 64
-                for q in range(nv):
-                    if I[vis + q] == key:
-                        seen = True
+                if jump:                        # look for a mode without a jump: among all
+                    involved |= auto_mask
+                    seen = True
+                else:
+                    v &= auto_mask
+                    involved |= v
+                    key = key ^ v
+                    it += 1
+                    seen = v == 0 or it >= 64
+                    for q in range(nv):
+                        if I[vis + q] == key:
+                            seen = True
                 if not seen:
                     I[vis + nv] = key
                     nv += 1

@@ -14,7 +14,12 @@ Rules (shared with the compiled version in :mod:`solvers._kernel_select`):
    is not a tie at ``i = 0``.
 3. If the flips cycle back to a key already tried, try the combinations
    of all the switches involved, fewest flips from the forced key first.
-4. Phase 1 judges candidates on the state at the event. Only if no mode is
+4. Phase 1 judges candidates on the state at the event, and admits only
+   those entered without a jump (their reset, if any, moves no state beyond
+   its noise, :func:`jump_free`): an inductor's current carries on through
+   a freewheeling diode rather than being destroyed by the mode whose
+   constraint would zero it. A candidate that needs a jump sends the search
+   to the combinations of every autonomous switch. Only if no mode is
    consistent there (and the system has resets) phase 2 judges each
    candidate on the state its reset would give (a bouncing contact: the
    jump itself is what makes the new mode admissible).
@@ -37,7 +42,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["InconsistentModeError", "violators", "select_mode", "guard_noise",
-           "state_noise", "time_resolution"]
+           "state_noise", "time_resolution", "jump_free"]
 
 MAX_COMBO_BITS = 12
 REL_GUARD_TOL = 1e-10       # round-off of a guard value, relative to its terms
@@ -87,6 +92,17 @@ def guard_noise(c, d, x, xnoise, sd, rel=REL_GUARD_TOL, dt=0.0):
     """
     ac = np.abs(c)
     return rel * (ac @ np.abs(x) + abs(d)) + ac @ np.abs(xnoise) + abs(sd) * dt
+
+
+def jump_free(x_after, x, xnoise=None) -> bool:
+    """True when a reset moves no state beyond its noise: a few ulps, or ``xnoise``
+    (:func:`state_noise`, per state; the first ``len(xnoise)`` entries are compared)."""
+    k = len(x) if xnoise is None else len(xnoise)
+    a, b = np.asarray(x_after, dtype=float)[:k], np.asarray(x, dtype=float)[:k]
+    noise = 8.0 * EPS * np.maximum(np.abs(a), np.abs(b))
+    if xnoise is not None:
+        noise = np.maximum(noise, np.abs(np.asarray(xnoise, dtype=float)))
+    return bool(np.all(np.abs(a - b) <= noise))
 
 
 class InconsistentModeError(RuntimeError):
@@ -141,16 +157,27 @@ def violators(mode, t, x, n, rel=REL_GUARD_TOL, atol=1e-10, xnoise=None, dt=0.0)
     return mask
 
 
-def _phase(get_mode, old, forced, auto_mask, t, x, n, state_for, rel, atol, xnoise, dt):
+def _phase(get_mode, old, forced, auto_mask, t, x, n, state_for, rel, atol, xnoise, dt,
+           jumps=None):
+    """One phase of the search. ``jumps(key)``, when given, is True for a candidate
+    entered with a jump: not admitted here, and the search goes on over every
+    autonomous switch."""
     def check(key):
         return violators(get_mode(key), t, state_for(old, key), n, rel, atol, xnoise, dt)
+
+    def admissible(key):
+        v = check(key)
+        return v == 0 and (jumps is None or key == old or not jumps(key))
 
     visited = {forced}
     key, involved = forced, 0
     for _ in range(64):
         v = check(key)
         if v == 0:
-            return key, involved
+            if jumps is None or key == old or not jumps(key):
+                return key, involved
+            involved |= auto_mask          # entered with a jump: look for one without
+            break
         v &= auto_mask
         involved |= v
         key ^= v
@@ -168,7 +195,7 @@ def _phase(get_mode, old, forced, auto_mask, t, x, n, state_for, rel, atol, xnoi
             if bin(sub ^ fsub).count("1") != dist:
                 continue
             cand = base | sum(1 << b for q, b in enumerate(bits) if (sub >> q) & 1)
-            if check(cand) == 0:
+            if admissible(cand):
                 return cand, involved
     return None, involved
 
@@ -209,13 +236,19 @@ def select_mode(get_mode, old, forced, auto_mask, t, x, n, *, reset=None,
     InconsistentModeError
     """
     x = np.asarray(x, dtype=float)
+
+    def jumps(key):
+        return not jump_free(reset(old, key, t, x), x, xnoise if xnoise is not None
+                             else state_noise(x[:n]))
+    jumps = None if reset is None else jumps
     hint = None if memo is None else memo.get((old, forced))
     if hint is not None and hint != forced and \
             violators(get_mode(forced), t, x, n, rel, atol, xnoise, dt) != 0 and \
-            violators(get_mode(hint), t, x, n, rel, atol, xnoise, dt) == 0:
+            violators(get_mode(hint), t, x, n, rel, atol, xnoise, dt) == 0 and \
+            (jumps is None or hint == old or not jumps(hint)):
         return hint                 # (the search takes ``forced`` first when consistent)
     key, inv = _phase(get_mode, old, forced, auto_mask, t, x, n, lambda o, k: x, rel, atol,
-                      xnoise, dt)
+                      xnoise, dt, jumps)
     if key is not None:
         if memo is not None:
             memo[(old, forced)] = key

@@ -6,6 +6,22 @@ every accepted step the guards are checked on the step's dense output at
 ``N_CHECK`` interior points, so two crossings inside one step are found
 too; the first crossing is refined with ``brentq`` on the dense output to
 a few ulps of ``t``. Mode selection is :func:`solvers.selection.select_mode`.
+
+Two rules keep a diode at its threshold (the normal case in a bridge) from stopping a
+run:
+
+- A guard that starts a segment within its noise band, a tie the selection judged not
+  violated, crosses where it rises out of the band, not where it passes 0. A stiff
+  transient too small for the solver to resolve can hold it within round-off of 0
+  while its derivative says it falls; an event there would select the same mode, again.
+- A reset that moves no state by more than its noise (ulps, the state noise, or the
+  solver's own ``rtol |x| + atol``) is not a jump: the new mode recomputed a slaved
+  storage on a state carrying the integration's error. The state is taken, nothing is
+  recorded.
+
+The energy integrals are states of the solver, under its error control. Radau closes the
+ledger to about ``rtol``; BDF, restarted at order 1 after every event, to about 1e-6
+relative on ``pwm_swing.yaml`` at ``rtol = 1e-9``.
 """
 from __future__ import annotations
 
@@ -110,9 +126,15 @@ class _Guards:
         return self.atol
 
 
-def _first_crossing(G, theta, t_old, t_new, sol):
+def _first_crossing(G, theta, tie, t_old, t_new, sol):
     """Earliest ``(t*, j)`` in ``(t_old, t_new]`` where a guard rises above its
-    threshold, refined on the dense output; ``(None, -1)`` if none."""
+    threshold, refined on the dense output; ``(None, -1)`` if none.
+
+    A guard that started the segment in its noise band (``tie[j]``: a tie the selection
+    judged not violated) crosses where it leaves the band, never where it passes 0: in a
+    stiff mode an unresolved transient can hold it within round-off of 0 while its
+    derivative says it falls, and an event there would select the same mode again,
+    forever (a diode held at its threshold by a leakage divider)."""
     ts = np.linspace(t_old, t_new, N_CHECK + 2)
     xs = sol(ts)
     best, jbest = None, -1
@@ -122,8 +144,12 @@ def _first_crossing(G, theta, t_old, t_new, sol):
             thr = theta[j] + max(G.tol(j, xs[:, k - 1]), G.tol(j, xs[:, k]))
             if s[k] > thr:
                 lo = ts[k - 1]
-                if s[k - 1] >= theta[j]:
+                if s[k - 1] > thr:
                     tc = lo
+                elif tie[j] or s[k - 1] >= theta[j]:
+                    f = lambda tt, j=j, thr=thr: G.s(j, tt, sol(tt)) - thr  # noqa: E731
+                    tc = brentq(f, lo, ts[k], xtol=4 * EPS * max(abs(lo), abs(ts[k])),
+                                rtol=4 * EPS)
                 else:
                     f = lambda tt, j=j: G.s(j, tt, sol(tt)) - theta[j]  # noqa: E731
                     tc = brentq(f, lo, ts[k], xtol=4 * EPS * max(abs(lo), abs(ts[k])),
@@ -132,6 +158,18 @@ def _first_crossing(G, theta, t_old, t_new, sol):
                     best, jbest = tc, j
                 break
     return best, jbest
+
+
+def _within_noise(x_post, x, n, xscale, rtol, atol):
+    """True when a reset moves no state by more than its noise: the new mode's constraint
+    recomputed on a state that carries the integration's own error is the same physics,
+    not a jump. The noise of a state: a few ulps, its state noise
+    (:func:`~solvers.selection.state_noise` of its running maximum), or the solver's
+    tolerance ``rtol |x| + atol``, whichever is largest."""
+    d = np.abs(x_post[:n] - x[:n])
+    size = np.maximum(np.abs(x_post[:n]), np.abs(x[:n]))
+    noise = np.maximum(np.maximum(8.0 * EPS * size, state_noise(xscale)), rtol * size + atol)
+    return bool(np.all(d <= noise))
 
 
 def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval, *,
@@ -189,11 +227,13 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
         mode = cache.get(key)
         G = _Guards(mode, n, atol, xnoise, dt_res)
         theta = np.empty(len(G.gs))
+        tie = np.zeros(len(G.gs), dtype=bool)
         for j in range(len(G.gs)):
-            s0 = G.s(j, t, x)
-            if s0 > G.tol(j, x, t):
+            s0, tol0 = G.s(j, t, x), G.tol(j, x, t)
+            if s0 > tol0:
                 return t, x, mode.guards[j].switch, None   # violated at start (a reset)
             theta[j] = max(s0, 0.0)
+            tie[j] = s0 >= -tol0
         kw = {} if mode.jac is None else {"jac": mode.jac}
         nonfinite = (f"the state became non-finite (NaN or infinite) after t={t:.17g}, in "
                      f"mode {switches_state(system, key)}")
@@ -227,7 +267,7 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
                 break
             np.maximum(xscale, np.abs(solver.y[:n]), out=xscale)
             sol = solver.dense_output()
-            t_fire, j = _first_crossing(G, theta, solver.t_old, solver.t, sol)
+            t_fire, j = _first_crossing(G, theta, tie, solver.t_old, solver.t, sol)
             if inside[0] and n_signals:
                 quad.add(mode, solver.t_old, t_fire if j >= 0 else solver.t, sol)
             if j >= 0:
@@ -305,7 +345,7 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
         x_post = x
         if reset_fn is not None and new_key != key:
             x_post = np.asarray(reset_fn(key, new_key, t, x), dtype=float)
-            if not np.array_equal(x_post, x):
+            if not _within_noise(x_post, x, n, xscale, rtol, atol):
                 for lst, v in zip(rs, (t, idx(key), idx(new_key), x.copy(), x_post.copy())):
                     lst.append(v)
         if te is None:

@@ -157,3 +157,54 @@ def test_the_second_name_runs_the_same_program():
     exe = shutil.which("bgsim") or os.path.join(os.path.dirname(sys.executable), "bgsim")
     run = subprocess.run([exe, "check", REDUCED], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0 and "valid" in run.stdout
+
+
+RL_CUBIC = """bondgraph: 1
+name: rl_cubic
+parameters: {V: 2.0, L: 0.01}
+elements:
+  V:    {type: Se, value: V, at: loop}
+  loop: {type: "1"}
+  R:    {type: R, law: e = f + f^3, at: loop}
+  L:    {type: I, value: L, at: loop}
+"""
+
+
+def test_rtol_and_atol_set_the_stiff_integrators_accuracy(tmp_path, capsys):
+    """L di/dt = V - i - i^3 (no closed form): solve_ivp at rtol 1e-12 is the reference.
+    A loose --rtol is less accurate than a tight one, each within its tolerance, and the
+    energy balance closes to about the tolerance."""
+    from scipy.integrate import solve_ivp
+    path = tmp_path / "rl.yaml"
+    path.write_text(RL_CUBIC)
+    V, L, T = 2.0, 0.01, 0.05
+    ref = solve_ivp(lambda t, y: [(V - y[0] - y[0] ** 3) / L], (0, T), [0.0], method="LSODA",
+                    rtol=1e-12, atol=1e-14).y[0, -1]
+    errors, steps = {}, {}
+    for rtol in (1e-4, 1e-10):
+        code, out, err = run(capsys, "simulate", str(path), "--t-end", str(T), "--rtol",
+                             str(rtol), "--atol", str(rtol * 1e-2), "--json", "--quiet")
+        assert code == 0, err
+        summary = json.loads(out)
+        errors[rtol] = abs(summary["final"]["L.f"] - ref) / ref
+        steps[rtol] = summary["stats"]["steps"]
+        energy = summary["energy"]
+        assert abs(energy["residual"]) <= 10 * rtol * energy["total_supplied"], energy
+    assert errors[1e-10] < 1e-8 and errors[1e-4] < 1e-2
+    assert errors[1e-4] > errors[1e-10] and steps[1e-4] < steps[1e-10]
+
+
+@pytest.mark.parametrize("option", [["--rtol", "0"], ["--rtol", "1.5"], ["--rtol", "nan"],
+                                    ["--atol", "0"], ["--atol=-1e-9"], ["--atol", "inf"]])
+def test_bad_tolerances_are_refused_before_the_run(capsys, option):
+    code, out, err = run(capsys, "simulate", REDUCED, *option)
+    assert code == 2 and option[0].split("=")[0] in err and "Traceback" not in err
+
+
+def test_the_cli_tolerances_default_to_the_apis():
+    import inspect
+    from bondgraph.cli import _parser
+    from bondgraph.simulation import simulate
+    defaults = inspect.signature(simulate).parameters
+    args = _parser().parse_args(["simulate", REDUCED])
+    assert args.rtol == defaults["rtol"].default and args.atol == defaults["atol"].default

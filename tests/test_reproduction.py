@@ -66,7 +66,7 @@ def _ngspice_damping(point, f, d):
 @pytest.mark.parametrize("f, duties", [(100.0, [0.0, 0.25, 0.75, 1.0]),
                                        (25600.0, [0.2, 0.5, 0.8])])
 def test_fig7_damping_against_ngspice(f, duties):
-    f7 = rp.fig7_damping([f], duties)
+    f7 = rp.fig7_damping([f], duties, method="run")        # ngspice runs the same window
     p, k2 = _nut(rp.FIG7["theta_k"])
     assert f7["b_open"] == pytest.approx(k2 * p["beq"], rel=1e-12)
     assert f7["b_short"] == pytest.approx(k2 * p["btot"], rel=1e-12)

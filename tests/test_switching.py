@@ -240,6 +240,38 @@ def test_swing_braked_by_pwm_balances_energy():
     assert_balanced(res)
 
 
+@pytest.mark.parametrize("overrides", [{}, {"duty": 0.2}], ids=["defaults", "duty_0.2"])
+def test_swing_runs_through_the_body_diode_threshold(capsys, overrides):
+    """Past t = 0.0134 s (duty 0.2: 0.0127 s) the back-EMF reaches 2 V_f with every switch
+    off: the leakage divider holds B at -V_f, DQ2 at its threshold. That is a tie, not an
+    event (it stopped as chattering), and the mode changes it brings recompute the slaved
+    storages Jm and ml, the same physics: no reset (BDF booked thousands)."""
+    from tests.helpers import run_cli
+    argv = ["simulate", os.path.join(MODELS, "pwm_swing.yaml"), "--t-end", "0.02", "--json",
+            "--quiet"] + [f"--set={k}={v}" for k, v in overrides.items()]
+    code, out, err = run_cli(capsys, *argv)
+    assert code == 0, err
+    import json
+    summary = json.loads(out)
+    assert summary["stats"]["n_resets"] == 0 and summary["stats"]["n_mode_switches"] > 200
+    energy = summary["energy"]
+    assert abs(energy["residual"]) <= 1e-8 * energy["total_supplied"], energy
+    # the knee is swinging: the diode conducts, charge reaches the capacitor
+    assert summary["final"]["Cuc.e"] > 12.0 and summary["max"]["DQ2.f"] > 0.0
+
+
+def test_swing_through_the_threshold_on_bdf_books_no_resets():
+    spec = load(os.path.join(MODELS, "pwm_swing.yaml"))
+    bdf = simulate(spec, 0.016, method="BDF")
+    radau = simulate(spec, 0.016)
+    assert bdf.success and radau.success, (bdf.message, radau.message)
+    assert bdf.stats["n_resets"] == 0 and radau.stats["n_resets"] == 0
+    for name in ("theta_k", "Jk.f", "Cuc.e"):
+        assert bdf.final[name] == pytest.approx(radau.final[name], rel=1e-6, abs=1e-12), name
+    assert_balanced(radau, tol=1e-8)     # Radau at the default rtol 1e-9
+    assert_balanced(bdf, tol=1e-5)          # BDF's ledger: see solvers/stiff.py
+
+
 def test_floating_node_is_reported_with_a_hint(tmp_path):
     """Without the leakage resistors the motor terminals float when every switch is off."""
     src = model_text("pwm_braking")

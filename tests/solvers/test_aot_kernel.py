@@ -121,7 +121,8 @@ def test_aot_and_jit_kernels_are_bit_identical(kernel_dir, kenv):
     for a, j in zip(aot, jit):
         assert a.n_events_located > 0
         assert_identical(a, j)
-    assert len(aot[0].resets.t) > 0 and len(aot[1].resets.t) > 0
+    # the ball's impacts are jumps; the diode's turn-offs at zero current are not
+    assert len(aot[1].resets.t) > 0 and len(aot[0].resets.t) == 0
     check_parabola(aot[2])
 
 
