@@ -233,6 +233,10 @@ class Model:
         element's value be negative; ``at`` and ``between`` make its bonds (see the
         class)."""
         from .devices import placed_bonds
+        if between is not None and (isinstance(between, str) or not all(
+                isinstance(v, str) for v in between)):
+            raise ModelError(f"'between' must be a pair of names (from, to), got "
+                             f"{between!r}", element=name)
         try:
             placed = placed_bonds(name, str(type), at=at,
                                   between=tuple(between) if between is not None else None)

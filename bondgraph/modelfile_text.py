@@ -47,11 +47,15 @@ _FILE_KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO (named pip
                (stat.S_ISSOCK, "a socket"))
 
 
-def read_bytes(path: str) -> bytes:
+def read_bytes(path: str, identity: tuple[int, int] | None = None) -> bytes:
+    """The bytes of the model file ``path`` (see the module docstring). With
+    ``identity`` (``(st_dev, st_ino)`` of the file a caller checked), the file opened
+    must be that one: one swapped in after the check is refused."""
     try:
         kind = _special(os.stat(path).st_mode)
-    except OSError as exc:
-        raise ModelError(f"cannot read model file: {exc.strerror}", source=Source(path)) from None
+    except (OSError, ValueError) as exc:       # ValueError: a NUL in the name
+        why = getattr(exc, "strerror", None) or "its name is not a valid path"
+        raise ModelError(f"cannot read model file: {why}", source=Source(path)) from None
     if kind:
         raise ModelError(f"cannot read model file: it is {kind}, not a regular file",
                          source=Source(path))
@@ -65,6 +69,9 @@ def read_bytes(path: str) -> bytes:
         raise ModelError(f"cannot read model file: {exc.strerror}", source=Source(path)) from None
     try:
         st = os.fstat(fd)
+        if identity is not None and (st.st_dev, st.st_ino) != tuple(identity):
+            raise ModelError("cannot read model file: it changed after it was checked",
+                             source=Source(path))
         kind = _special(st.st_mode)
         if kind:
             raise ModelError(f"cannot read model file: it is {kind}, not a regular file",

@@ -39,6 +39,7 @@ from .errors import BondGraphError, ModelError
 from .model import ModelSpec, numeric_values
 from .results import SimResult
 from .simulation import DEFAULT_SAMPLES, _Run, simulate, state_index, with_initial
+from .validate import validate
 
 __all__ = ["periodic_steady_state", "SteadyState", "SteadyStateError", "common_period"]
 
@@ -186,33 +187,49 @@ def periodic_steady_state(spec: ModelSpec, *, overrides: Mapping[str, float] | N
     if overrides:
         spec.with_parameters(overrides)
     p = rt.parameter_vector(values)
-    period = common_period(rt.switch_settings(p))
     x = with_initial(rt, rt.initial_state(p), initial)
     n = rt.n
+    validate(spec, dict(zip(rt.parameter_names, p.tolist())), switches=rt.switch_settings(p),
+             initial=x[:n], state_names=rt.state_names, t_end=1.0)
+    period = common_period(rt.switch_settings(p))
     held = sorted({state_index(rt, str(h)) for h in hold})
     free = [i for i in range(n) if i not in held]
     run = _Run(spec, rt, p, [], None)
     opts = dict(engine=solver, method=method, rtol=rtol, atol=atol)
 
-    def period_map(xs):
-        out = run.solve((0.0, period), xs, t_eval=np.array([period]), **opts)
+    grid = np.linspace(0.0, period, 33)
+    excursion = np.zeros(n)
+
+    def period_map(xs, record=False):
+        """``P(xs)``; with ``record``, each state's largest ``|x(t)|`` over the period goes
+        to ``excursion`` (the scale the residual is judged on)."""
+        out = run.solve((0.0, period), xs, t_eval=grid if record else grid[-1:], **opts)
         if not out.success:
             raise SteadyStateError(f"a period run failed: {out.message}")
+        if record:
+            excursion[:] = np.max(np.abs(out.x[:n]), axis=1)
         return np.asarray(out.x[:n, -1], dtype=float)
 
-    scale = np.abs(x[:n]).copy()
+    # the size of each state: its largest |x(t)| over the current iterate's period (a state
+    # that starts the steady period at 0, a current in discontinuous conduction, is judged
+    # on its peak, not on its round-off)
     residual, converged, it = math.inf, False, 0
-    px = period_map(x)
+    px = period_map(x, record=True)
+
+    def bounds(x_, p_):
+        size = np.maximum(np.maximum(np.abs(x_[free]), np.abs(p_[free])), excursion[free])
+        return tol * np.maximum(size, 1e-300)
+
     for it in range(max_iterations + 1):
-        np.maximum(scale, np.maximum(np.abs(x[:n]), np.abs(px)), out=scale)
         r = px[free] - x[free]
-        bound = tol * np.maximum(scale[free], 1e-300)
+        bound = bounds(x, px)
         residual = float(np.max(np.abs(r) / bound) * tol) if free else 0.0
         if not free or np.all(np.abs(r) <= bound):
             converged = True
             break
         if it == max_iterations:
             break
+        scale = np.maximum(np.maximum(np.abs(x[:n]), np.abs(px)), excursion)
         J = np.empty((len(free), len(free)))
         for k, i in enumerate(free):          # differences: exact for an affine map
             h = 1e-6 * max(scale[i], 1e-12)
@@ -230,11 +247,16 @@ def periodic_steady_state(spec: ModelSpec, *, overrides: Mapping[str, float] | N
         while True:
             xt = x.copy()
             xt[free] += lam * step
-            pt = period_map(xt)
-            if float(np.max(np.abs(pt[free] - xt[free]) / bound)) < norm0 or lam < 1e-3:
+            pt = period_map(xt, record=True)
+            if float(np.max(np.abs(pt[free] - xt[free]) / bounds(xt, pt))) < norm0:
                 x, px = xt, pt
                 break
             lam *= 0.5
+            if lam < 1e-3:
+                raise SteadyStateError(
+                    f"the Newton step found no better point after {it} steps (residual "
+                    f"{norm0 * tol:.3g} relative): the period map is not smooth enough here; "
+                    "start nearer the steady state (initial=...) or hold slow states")
     if not converged:
         raise SteadyStateError(f"no periodic steady state found in {max_iterations} Newton "
                                f"steps (residual {residual:.3g} relative); the free states "

@@ -49,9 +49,10 @@ def cmd_steady(args, out) -> int:
         raise ModelError(f"--tol {args.tol:g}: expected a tolerance in (0, 1)")
     if args.max_iterations < 1:
         raise ModelError(f"--max-iterations {args.max_iterations}: expected at least 1")
-    for option, v in (("--rtol", args.rtol), ("--atol", args.atol)):
-        if not (math.isfinite(v) and 0.0 < v < 1.0):
-            raise ModelError(f"{option} {v:g}: expected a positive tolerance below 1")
+    if not (math.isfinite(args.rtol) and 1e-14 <= args.rtol < 1.0):
+        raise ModelError(f"--rtol {args.rtol:g}: expected a tolerance in [1e-14, 1)")
+    if not (math.isfinite(args.atol) and args.atol > 0.0):
+        raise ModelError(f"--atol {args.atol:g}: expected a positive tolerance")
     overrides = _parse_set(args.set)
     hold = [h.strip() for item in (args.hold or []) for h in item.split(",") if h.strip()]
     spec = _load(args.model, overrides)

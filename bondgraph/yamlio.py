@@ -359,18 +359,20 @@ class _Reader:
             rel = self.name(item, "'include'")
             if rel is None:
                 continue
-            path = self.include_path(rel, item)
-            if path is None:
+            found = self.include_path(rel, item)
+            if found is None:
                 continue
+            path, identity = found
             if path in seen:
-                self.fail(f"'{rel}' is already included (at line {seen[path]})", item)
+                self.fail(f"{_shown_name(rel)} is already included (at line {seen[path]})",
+                          item)
                 continue
             seen[path] = item.start_mark.line + 1
             sub = _Reader(path, included_from=self.src(item))
             try:
-                data = read_bytes(path)
+                data = read_bytes(path, identity)
             except ModelError as exc:       # not a regular file, unreadable: at the include
-                self.fail(f"include '{rel}': {exc.message}", item)
+                self.fail(f"include {_shown_name(rel)}: {exc.message}", item)
                 continue
             try:
                 root = compose(text_of(data, path), path)
@@ -393,36 +395,48 @@ class _Reader:
                     continue
                 self.params[p.name] = p
 
-    def include_path(self, rel: str, node) -> str | None:
-        """The file ``include: rel`` names, or None after an error (see :meth:`include`)."""
+    def include_path(self, rel: str, node):
+        """``(path, identity)`` of the file ``include: rel`` names, or None after an error
+        (see :meth:`include`); ``identity`` is its ``(st_dev, st_ino)``, which the file
+        opened must have (a file swapped in after this check is refused)."""
+        shown = _shown_name(rel)
         if self.file.startswith("<"):
             self.fail("'include' needs the model to be read from a file (bondgraph.load), "
                       "which locates the included file", node)
             return None
+        if _CONTROL.search(rel):
+            self.fail(f"include {shown}: a file name has no control characters", node)
+            return None
         parts = rel.replace("\\", "/").split("/")
         if os.path.isabs(rel) or rel.startswith(("~", "/", "\\")) or ":" in rel:
-            self.fail(f"include '{rel}': name the file by a path relative to this file's "
+            self.fail(f"include {shown}: name the file by a path relative to this file's "
                       "folder", node)
             return None
         if ".." in parts or "\\" in rel:
-            self.fail(f"include '{rel}': the file must be in this file's folder or below it "
+            self.fail(f"include {shown}: the file must be in this file's folder or below it "
                       "(no '..', and '/' between folders)", node)
             return None
         if not rel.endswith((".yaml", ".yml")):
-            self.fail(f"include '{rel}': an included file is a model file, named "
+            self.fail(f"include {shown}: an included file is a model file, named "
                       "'<name>.yaml' or '<name>.yml'", node)
             return None
         folder = os.path.dirname(os.path.abspath(self.file))
         path = os.path.normpath(os.path.join(folder, rel))
-        real, real_folder = os.path.realpath(path), os.path.realpath(folder)
-        if os.path.commonpath([real, real_folder]) != real_folder:
-            self.fail(f"include '{rel}': the file is outside this file's folder (through a "
+        try:
+            real, real_folder = os.path.realpath(path), os.path.realpath(folder)
+            inside = os.path.commonpath([real, real_folder]) == real_folder
+            st = os.stat(real) if inside and os.path.exists(real) else None
+        except (OSError, ValueError):
+            self.fail(f"include {shown}: not a file name this system can open", node)
+            return None
+        if not inside:
+            self.fail(f"include {shown}: the file is outside this file's folder (through a "
                       "symbolic link)", node)
             return None
-        if not os.path.exists(path):
-            self.fail(f"include '{rel}': no such file ({path})", node)
+        if st is None:
+            self.fail(f"include {shown}: no such file in this file's folder", node)
             return None
-        return path
+        return real, (st.st_dev, st.st_ino)
 
     def included(self, root) -> None:
         """An included file's content: its version and parameters (see :meth:`include`)."""
@@ -676,9 +690,9 @@ class _Reader:
                     device = item.value.strip()
                     if device in placed:
                         raise ModelError(f"the bonds of '{device}' are already placed "
-                                         f"(at line {placed[device]})", source=src,
+                                         f"(at {placed[device]})", source=src,
                                          element=device)
-                    place(device, src.line)
+                    place(device, f"line {src.line}, column {src.column}")
                     continue
                 if isinstance(item, yaml.ScalarNode):
                     tail, head = parse_bond_text(item.value, src)
@@ -788,6 +802,15 @@ class _Reader:
             names[w.name] = w
             out.append(w)
         return out
+
+
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
+
+
+def _shown_name(rel: str) -> str:
+    """A file name as an error shows it: quoted, escaped, at most 60 characters."""
+    text = rel if len(rel) <= 60 else rel[:57] + "..."
+    return repr(text) if _CONTROL.search(text) else f"'{text}'"
 
 
 def _null(node) -> bool:

@@ -37,7 +37,13 @@ import numpy as np
 from ._common import ModeCache, NotAffineError, ResetResolver, key_of, mask_of, prepare_schedule
 from .results import EventLog, HybridResult, ResetLog
 
-__all__ = ["Guard", "Mode", "HybridSystem", "simulate_hybrid"]
+__all__ = ["Guard", "Mode", "HybridSystem", "simulate_hybrid", "EXACT_MAX_STATES"]
+
+#: ``engine="auto"`` runs the exact engine up to this many dynamic states and the stiff one
+#: above: the exact engine propagates the quadratic basis of the state, ``(n+1)(n+2)/2``
+#: entries, and its cost per interval overtakes the stiff engine's there
+#: (``bench/bench_ladder.py``: between 24 and 32 states on a PWM R-L-C ladder).
+EXACT_MAX_STATES = 30
 
 
 @dataclass(frozen=True)
@@ -196,7 +202,7 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
         needs ``affine``, ``quadratic`` when there are integrals, and guards
         with ``c``; resets must be affine). "stiff": scipy solver per mode.
         "auto": exact, falling back to stiff when something reached is not
-        affine.
+        affine; stiff for more than :data:`EXACT_MAX_STATES` dynamic states.
     method : {"Radau", "BDF", "LSODA"}
         Solver of the stiff engine.
     rtol, atol : float
@@ -267,7 +273,7 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
                   max_samples=None if max_samples is None else int(max_samples),
                   progress=progress)
     out = None
-    if engine in ("auto", "exact"):
+    if engine == "exact" or (engine == "auto" and cache.n <= EXACT_MAX_STATES):
         from .exact import run_exact
         try:
             out = run_exact(system, cache, resets, t0, t1, x0, mask0, sched_t, sched_b, t_eval,

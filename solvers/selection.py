@@ -201,7 +201,8 @@ def _phase(get_mode, old, forced, auto_mask, t, x, n, state_for, rel, atol, xnoi
 
 
 def select_mode(get_mode, old, forced, auto_mask, t, x, n, *, reset=None,
-                rel=REL_GUARD_TOL, atol=1e-10, xnoise=None, dt=0.0, memo=None):
+                rel=REL_GUARD_TOL, atol=1e-10, xnoise=None, dt=0.0, memo=None,
+                jump_noise=None):
     """Consistent key (bit mask) after an event.
 
     Parameters
@@ -220,6 +221,10 @@ def select_mode(get_mode, old, forced, auto_mask, t, x, n, *, reset=None,
         ``reset(old, new, t, x) -> x`` on masks; enables phase 2.
     rel, atol, xnoise, dt : float, float, ndarray or None, float
         Guard noise: see :func:`violators`.
+    jump_noise : ndarray, optional
+        Per dynamic state, how far a reset may move it and still be no jump (default
+        ``xnoise``): the engine's own criterion for recording a jump, so that what the
+        selection admits as jump-free is what the engine then does not record.
     memo : dict, optional
         ``(old, forced) -> key`` selected at earlier events of the run. When ``forced``
         is not consistent, a remembered key that is consistent now is taken without the
@@ -237,9 +242,11 @@ def select_mode(get_mode, old, forced, auto_mask, t, x, n, *, reset=None,
     """
     x = np.asarray(x, dtype=float)
 
+    if jump_noise is None:
+        jump_noise = xnoise if xnoise is not None else state_noise(x[:n])
+
     def jumps(key):
-        return not jump_free(reset(old, key, t, x), x, xnoise if xnoise is not None
-                             else state_noise(x[:n]))
+        return not jump_free(reset(old, key, t, x), x, jump_noise)
     jumps = None if reset is None else jumps
     hint = None if memo is None else memo.get((old, forced))
     if hint is not None and hint != forced and \

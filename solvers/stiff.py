@@ -32,8 +32,8 @@ from scipy.integrate import BDF, LSODA, Radau
 from scipy.optimize import brentq
 
 from ._common import EngineOutput, SampleBudgetError, switches_state, switches_text
-from .selection import (REL_GUARD_TOL, InconsistentModeError, guard_noise, select_mode,
-                        state_noise, time_resolution)
+from .selection import (REL_GUARD_TOL, InconsistentModeError, guard_noise, jump_free,
+                        select_mode, state_noise, time_resolution)
 
 __all__ = ["run_stiff", "METHODS"]
 
@@ -160,16 +160,12 @@ def _first_crossing(G, theta, tie, t_old, t_new, sol):
     return best, jbest
 
 
-def _within_noise(x_post, x, n, xscale, rtol, atol):
-    """True when a reset moves no state by more than its noise: the new mode's constraint
-    recomputed on a state that carries the integration's own error is the same physics,
-    not a jump. The noise of a state: a few ulps, its state noise
-    (:func:`~solvers.selection.state_noise` of its running maximum), or the solver's
-    tolerance ``rtol |x| + atol``, whichever is largest."""
-    d = np.abs(x_post[:n] - x[:n])
-    size = np.maximum(np.abs(x_post[:n]), np.abs(x[:n]))
-    noise = np.maximum(np.maximum(8.0 * EPS * size, state_noise(xscale)), rtol * size + atol)
-    return bool(np.all(d <= noise))
+def _jump_noise(xnoise, x, n, rtol, atol):
+    """How far a reset may move each state and still be no jump: its state noise
+    (:func:`~solvers.selection.state_noise`), or the solver's tolerance ``rtol |x| + atol``
+    (a slaved storage recomputed on a state carrying the integration's own error is the
+    same physics). The selection and the recording judge with this one vector."""
+    return np.maximum(np.abs(xnoise), rtol * np.abs(x[:n]) + atol)
 
 
 def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval, *,
@@ -332,9 +328,10 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
         np.maximum(xscale, np.abs(x[:n]), out=xscale)
         xnoise = state_noise(xscale, np.asarray(cache.get(key).rhs(t, x))[:n], dt_res)
         try:
+            jn = _jump_noise(xnoise, x, n, rtol, atol)
             new_key = select_mode(cache.get, key, forced, cache.auto_mask, t, x, n,
                                   reset=reset_fn, rel=REL_GUARD_TOL, atol=atol,
-                                  xnoise=xnoise, dt=dt_res, memo=memo)
+                                  xnoise=xnoise, dt=dt_res, memo=memo, jump_noise=jn)
         except InconsistentModeError as err:
             if te is None:
                 sample(t, x, key)
@@ -345,7 +342,7 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
         x_post = x
         if reset_fn is not None and new_key != key:
             x_post = np.asarray(reset_fn(key, new_key, t, x), dtype=float)
-            if not _within_noise(x_post, x, n, xscale, rtol, atol):
+            if not jump_free(x_post, x, jn):
                 for lst, v in zip(rs, (t, idx(key), idx(new_key), x.copy(), x_post.copy())):
                     lst.append(v)
         if te is None:

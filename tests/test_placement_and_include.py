@@ -100,7 +100,7 @@ def test_the_bond_list_may_name_a_placed_element_to_put_its_bonds_there():
     assert _ends(loads(text, file="rl.yaml")) == [("b1", "loop", "L"), ("b2", "loop", "R"),
                                                   ("b3", "V", "loop")]
     with pytest.raises(ModelError, match=r"rl.yaml:11:\d+: element 'L': the bonds of 'L' are "
-                                         r"already placed \(at line 10\)"):
+                                         r"already placed \(at line 10, column 5\)"):
         loads(RL_PLACED + "bonds:\n  - L\n  - L\n", file="rl.yaml")
 
 
@@ -163,7 +163,7 @@ def test_the_knee_models_take_the_papers_table_i_from_one_file(model):
     for name, value in _paper_table_i().items():
         assert values[name] == pytest.approx(value, rel=1e-15, abs=0), name
         assert spec.source_of(None) is not None
-    table = os.path.join(MODELS, "tucker_fite", "table1.yaml")
+    table = os.path.realpath(os.path.join(MODELS, "tucker_fite", "table1.yaml"))
     ours = [p.name for p in spec.parameters if p.source.file == table]
     assert ours == list(TABLE_I)                     # first, in the table's order
 
@@ -193,7 +193,7 @@ def test_an_included_file_gives_its_parameters_first_in_si(tmp_path):
     spec = load(_model(tmp_path, "lib/p.yaml"))
     assert [p.name for p in spec.parameters] == ["V", "Cap", "R"]
     assert spec.parameter_values()["Cap"] == pytest.approx(2e-3)
-    assert spec.parameters[1].source.file == str(tmp_path / "lib" / "p.yaml")
+    assert spec.parameters[1].source.file == os.path.realpath(tmp_path / "lib" / "p.yaml")
     assert spec.parameters[1].source.line == 5
     # the RC charges to V: what the source supplies is stored plus dissipated
     res = simulate(spec, 0.02)
@@ -230,7 +230,10 @@ INCLUDE_ERRORS = [
     ("../p.yaml", {}, "no '..'"),
     ("sub/../p.yaml", {"p.yaml": "bondgraph: 1\n"}, "no '..'"),
     ("p.txt", {"p.txt": "bondgraph: 1\n"}, "named '<name>.yaml'"),
-    ("missing.yaml", {}, "no such file"),
+    ("missing.yaml", {}, "'missing.yaml': no such file in this file's folder"),
+    ('"p\\0.yaml"', {}, "a file name has no control characters"),
+    ('"p\\e[2J.yaml"', {}, "include 'p\\x1b[2J.yaml': a file name has no control"),
+    ("x" * 300 + ".yaml", {}, "'" + "x" * 57 + "...'"),
     ("dir.yaml", {"dir.yaml/x": ""}, "a directory, not a regular file"),
     ("p.yaml", {"p.yaml": "bondgraph: 1\nelements: {R: {type: R}}\n"},
      "'elements' in an included file"),
@@ -277,6 +280,17 @@ def test_a_symbolic_link_out_of_the_folder_is_refused(tmp_path):
     assert load(_model(tmp_path / "m", "alias.yaml", name="n.yaml")).parameter_values()["V"] == 1
 
 
+def test_a_file_swapped_after_the_check_is_refused(tmp_path):
+    from bondgraph.modelfile_text import read_bytes
+    a, b = tmp_path / "a.yaml", tmp_path / "b.yaml"
+    a.write_text("bondgraph: 1\n")
+    b.write_text("bondgraph: 1\n")
+    st = os.stat(b)
+    assert read_bytes(str(b), (st.st_dev, st.st_ino)) == b"bondgraph: 1\n"
+    with pytest.raises(ModelError, match="it changed after it was checked"):
+        read_bytes(str(a), (st.st_dev, st.st_ino))
+
+
 def test_include_needs_a_file_to_be_relative_to():
     with pytest.raises(ModelError, match="needs the model to be read from a file"):
         loads("bondgraph: 1\ninclude: p.yaml\n")
@@ -313,3 +327,9 @@ def test_the_dsl_places_bonds_as_the_file_does():
     assert [(b.tail, b.head) for b in m2.spec().bonds] == [("a", "T"), ("T", "b")]
     with pytest.raises(ModelError, match="element 'T': a two-port \\(TF\\) is placed with"):
         Model("x").TF("T", "n", at="a")
+
+
+def test_the_dsl_wants_a_pair_of_names_for_between():
+    from bondgraph import Model
+    with pytest.raises(ModelError, match="'between' must be a pair of names"):
+        Model("x").TF("T", "n", between="ab")

@@ -144,3 +144,24 @@ def test_what_has_no_period_is_a_clear_error(capsys):
         periodic_steady_state(loads(BUCK, file="b.yaml"), hold=["Z"])
     code, out, err = run_cli(capsys, "steady", BRAKING, "--hold", "Cuc", "--tol", "0")
     assert code == 2 and "--tol" in err
+
+
+def test_a_far_first_guess_still_lands_on_the_closed_form():
+    """The residual is judged on the current iterate's own size, never on the largest
+    value seen (a first guess of 1e6 A once made a 1.5e-4 error pass as converged)."""
+    d = 0.3
+    ss = periodic_steady_state(loads(BUCK, file="b.yaml"), overrides={"d": d, "i0": 1e6})
+    T, tau = 1.0 / F, L / R
+    i_max = V / R * (1 - math.exp(-d * T / tau)) / (1 - math.exp(-T / tau))
+    assert ss.initial["p_L"] / L == pytest.approx(i_max * math.exp(-(1 - d) * T / tau),
+                                                  rel=1e-9)
+    assert ss.result.mean("L.f") == pytest.approx(d * V / R, rel=1e-9)
+
+
+@pytest.mark.parametrize("bad", ["f=0", "f=-5", "d=-0.1", "R=-1", "f=nan"])
+def test_bad_parameters_are_refused_as_simulate_refuses_them(tmp_path, capsys, bad):
+    path = tmp_path / "b.yaml"
+    path.write_text(BUCK)
+    code, out, err = run_cli(capsys, "steady", str(path), "--set", bad)
+    assert code == 2 and "Traceback" not in err and "internal error" not in err, err
+    assert "b.yaml:" in err
