@@ -29,8 +29,11 @@ import yaml
 
 from .errors import ModelError, Source
 
-__all__ = ["MAX_FILE_BYTES", "MAX_NESTING", "read_bytes", "decode", "text_of", "compose"]
+__all__ = ["FORMAT_VERSION", "MAX_FILE_BYTES", "MAX_NESTING", "read_bytes", "decode", "text_of",
+           "compose"]
 
+#: The model-file format's version (``bondgraph: 1``).
+FORMAT_VERSION = 1
 #: A model file larger than this is refused before it is read (bytes).
 MAX_FILE_BYTES = 5 * 1024 * 1024
 #: Collections nested deeper than this are refused (the format needs 4).
