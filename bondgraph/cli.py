@@ -91,6 +91,13 @@ def cmd_check(args, out) -> int:
         raise ModelErrors(bad)
     out.write(f"model '{spec.name}' ({spec.file}): {len(spec.elements)} elements, "
               f"{len(spec.bonds)} bonds: valid\n")
+    included = {}
+    for p in spec.parameters:
+        if p.source is not None and p.source.file not in (spec.file, "<dsl>"):
+            included[p.source.file] = included.get(p.source.file, 0) + 1
+    for file, k in included.items():
+        shown = os.path.relpath(file, os.path.dirname(os.path.realpath(spec.file)))
+        out.write(f"included: {shown} ({k} parameter{'s' if k != 1 else ''})\n")
     if spec.switches:
         state = ", ".join(f"{w.name} ({w.kind}) {'on' if mode.get(w.name, True) else 'off'}"
                           for w in spec.switches)

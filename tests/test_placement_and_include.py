@@ -333,3 +333,9 @@ def test_the_dsl_wants_a_pair_of_names_for_between():
     from bondgraph import Model
     with pytest.raises(ModelError, match="'between' must be a pair of names"):
         Model("x").TF("T", "n", between="ab")
+
+
+def test_bg_check_names_the_included_file(capsys):
+    code, out, err = run_cli(capsys, "check", os.path.join(MODELS, "pwm_braking.yaml"))
+    assert code == 0, err
+    assert "included: tucker_fite/table1.yaml (13 parameters)" in out.splitlines()[1]
