@@ -277,12 +277,17 @@ def _report(res, spec, out) -> None:
     eff = res.efficiency()
     if eff and eff["efficiency"] is not None:
         out.write(f"  efficiency: {eff['efficiency']:.4f} ({eff['definition']})\n")
-    out.write(f"energy over [{led.t0:g}, {led.t1:g}] s (J):\n")
-    for title, part in (("supplied", led.supplied), ("dissipated", led.dissipated),
-                        ("stored (change)", led.stored), ("lost in jumps", led.jumps)):
+    write_ledger(led, out, f"energy over [{led.t0:g}, {led.t1:g}] s (J)")
+
+
+def write_ledger(led, out, title) -> None:
+    """An energy ledger as ``bg simulate`` and ``bg steady`` print it."""
+    out.write(f"{title}:\n")
+    for name, part in (("supplied", led.supplied), ("dissipated", led.dissipated),
+                       ("stored (change)", led.stored), ("lost in jumps", led.jumps)):
         items = ", ".join(f"{k} {v:.6g}" for k, v in part.items() if v != 0.0)
         if items:
-            out.write(f"  {title:<16} {items}\n")
+            out.write(f"  {name:<16} {items}\n")
     out.write(f"  balance residual {led.residual:.3g} ({led.relative_residual():.2g} "
               "relative)\n")
 

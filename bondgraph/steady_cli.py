@@ -41,7 +41,7 @@ def add_parser(sub) -> None:
 
 
 def cmd_steady(args, out) -> int:
-    from .cli import _load, _parse_set
+    from .cli import _load, _parse_set, write_ledger
     from .errors import ModelError
     from .results import check_output
     from .steady import SteadyStateError, periodic_steady_state
@@ -86,13 +86,5 @@ def cmd_steady(args, out) -> int:
     eff = res.efficiency()
     if eff and eff["efficiency"] is not None:
         out.write(f"  efficiency: {eff['efficiency']:.4f} ({eff['definition']})\n")
-    led = ws.ledger
-    out.write("energy over one period (J):\n")
-    for title, part in (("supplied", led.supplied), ("dissipated", led.dissipated),
-                        ("stored (change)", led.stored), ("lost in jumps", led.jumps)):
-        items = ", ".join(f"{k} {v:.6g}" for k, v in part.items() if v != 0.0)
-        if items:
-            out.write(f"  {title:<16} {items}\n")
-    out.write(f"  balance residual {led.residual:.3g} ({led.relative_residual():.2g} "
-              "relative)\n")
+    write_ledger(ws.ledger, out, "energy over one period (J)")
     return 0
