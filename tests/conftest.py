@@ -1,5 +1,5 @@
-"""Suite-wide options: a temporary mode cache, long grids behind --runslow; any skip fails
-the run."""
+"""Suite-wide options: a temporary mode cache, long runs behind --runslow (deselected
+without it); any skip fails the run."""
 import os
 import tempfile
 
@@ -18,19 +18,21 @@ def pytest_addoption(parser):
 
 
 def pytest_collection_modifyitems(config, items):
+    """Without ``--runslow`` the long runs are deselected (reported as such), never skipped:
+    a skip fails the run."""
     if config.getoption("--runslow"):
         return
-    for item in items:
-        if "slow" in item.keywords:
-            item.add_marker(pytest.mark.skip(reason="long grid: needs --runslow"))
+    slow = [item for item in items if "slow" in item.keywords]
+    if slow:
+        config.hook.pytest_deselected(items=slow)
+        items[:] = [item for item in items if "slow" not in item.keywords]
 
 
 def pytest_sessionfinish(session, exitstatus):
     reporter = session.config.pluginmanager.get_plugin("terminalreporter")
     if reporter is None:
         return
-    skipped = [r for r in reporter.stats.get("skipped", [])
-               if "needs --runslow" not in str(getattr(r, "longrepr", ""))]
+    skipped = reporter.stats.get("skipped", [])
     if skipped and session.exitstatus == 0:
         reporter.write_line(f"FAILED: {len(skipped)} test(s) skipped; a skipped check is "
                             "no check (is ngspice installed?)", red=True)
