@@ -218,20 +218,11 @@ def select(F, I, old_key, forced, x, xc, two_phase, old_mi=-1):
             if mi < 0:
                 I[info] = key
                 return SEL_NEED_MODE
+            # the candidate's reset: phase 1 admits a mode entered without a jump only,
+            # phase 2 judges a mode on the state its jump gives
             xs = x
-            if phase == 2 and key != old_key:
-                ri = lookup_reset(I, old_key, key)
-                if ri < 0:
-                    I[info] = old_key
-                    I[info + 1] = key
-                    return SEL_NEED_RESET
-                if I[I[I_IRI] + I[I_LRI] * ri + 2] == 0:
-                    apply_reset(F, I, ri, x, xc)
-                    xs = xc
-            v = violators(F, I, mi, xs)
             jump = False
-            if v == 0 and phase == 1 and two_phase and key != old_key:
-                # phase 1 admits a mode entered without a jump only
+            if two_phase and key != old_key:
                 ri = lookup_reset(I, old_key, key)
                 if ri < 0:
                     I[info] = old_key
@@ -239,13 +230,16 @@ def select(F, I, old_key, forced, x, xc, two_phase, old_mi=-1):
                     return SEL_NEED_RESET
                 if I[I[I_IRI] + I[I_LRI] * ri + 2] == 0:
                     jump = apply_reset(F, I, ri, x, xc)
-            if v == 0 and not jump:
+                    if phase == 2:
+                        xs = xc
+            v = violators(F, I, mi, xs)
+            if v == 0 and (phase == 2 or not jump):
                 I[info] = key
                 if phase == 1:
                     memo_put(I, old_mi, forced, key)
                 return SEL_OK
             if not combos:
-                if jump:                        # look for a mode without a jump: among all
+                if v == 0:                      # entered with a jump: search all for one
                     involved |= auto_mask
                     seen = True
                 else:
