@@ -4,8 +4,9 @@ Everything is measured in this one run, on this machine, in paired rounds (this 
 switches between a fast state and one about 2x slower for seconds at a time, so each ratio
 compares runs made back to back):
 
-- ``bg simulate --json`` processes (warm cache): the ``stats.solve_seconds`` they report,
-  window statistics of every signal included, and their whole wall time;
+- ``bg simulate --json`` processes (warm cache: the mode cache filled and Python's bytecode
+  written; the console script itself, not a shim): the ``stats.solve_seconds`` they
+  report, window statistics of every signal included, and their whole wall time;
 - the baseline a competent user would write by hand: per mode ``A @ x + b`` with a constant
   Jacobian array, ``solve_ivp(Radau, rtol=1e-6, atol=1e-9)`` restarted at every PWM edge,
   terminal events for the diodes (states only: no energy integrals, no statistics), over a
@@ -110,9 +111,16 @@ def radau_restart_baseline(system, t_end, x0, rtol=1e-6, atol=1e-9):
     return x
 
 
+def bg_script():
+    """The installed ``bg`` console script beside this interpreter (not a version
+    manager's shim on PATH, such as pyenv's, a shell script that adds ~80 ms)."""
+    here = os.path.join(os.path.dirname(sys.executable), "bg")
+    return here if os.access(here, os.X_OK) else (shutil.which("bg") or "bg")
+
+
 def bg_process(t_end, env):
     """One ``bg simulate --json`` process: (wall seconds, its summary)."""
-    cmd = [shutil.which("bg") or "bg", "simulate", MODEL, "--set", "f_pwm=25600", "--set",
+    cmd = [bg_script(), "simulate", MODEL, "--set", "f_pwm=25600", "--set",
            "duty=0.5", "--t-end", str(t_end), "--json"]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
@@ -161,6 +169,7 @@ def main():
     spec = load(MODEL)
     system, x0 = lean_system(spec)
     env = dict(os.environ)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)     # a user's Python keeps its bytecode caches
     env["BONDGRAPH_CACHE"] = tempfile.mkdtemp(prefix="bgcache-")
     cold_wall, _ = bg_process(t_exact, env)                       # fills the mode cache
     value = Compiler(disk=False).compile(spec).values(OVER)

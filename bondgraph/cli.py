@@ -207,10 +207,18 @@ def _parse_samples(text):
     return k
 
 
+def _default_samples(args):
+    """Without ``--out`` or ``--plot`` nothing prints the samples: the report and
+    ``--json`` read the exact window statistics and the final state, so only the run's
+    two ends are sampled."""
+    from .simulation import DEFAULT_SAMPLES
+    return DEFAULT_SAMPLES if (args.out or args.plot) else 2
+
+
 def cmd_simulate(args, out) -> int:
     from .limits import OPTION, Limits
     from .progress import ProgressBar
-    from .simulation import DEFAULT_SAMPLES, simulate
+    from .simulation import simulate
     overrides = _parse_set(args.set)
     window = _parse_window(args.window)
     samples = _parse_samples(args.samples)
@@ -236,7 +244,8 @@ def cmd_simulate(args, out) -> int:
         warnings.simplefilter("always")
         try:
             res = simulate(spec, args.t_end, window=window, method=args.method,
-                           rtol=args.rtol, atol=args.atol, solver=args.solver, samples=samples or DEFAULT_SAMPLES, dt=args.dt,
+                           rtol=args.rtol, atol=args.atol, solver=args.solver,
+                           samples=samples or _default_samples(args), dt=args.dt,
                            signals=signals, limits=limits, progress=bar)
         finally:
             bar.close()
@@ -396,7 +405,8 @@ def _parser():
                    help="print the summary: final values, exact mean/rms/min/max of every "
                         "signal over the window, energy ledger, efficiency, stats")
     s.add_argument("--samples", metavar="N|events",
-                   help="output samples: an even grid of N points (default 2001), or "
+                   help="output samples: an even grid of N points (default 2001 with --out or "
+                        "--plot; else only the two ends, as nothing prints them), or "
                         "'events': every interval end and mode change (pre and post)")
     s.add_argument("--dt", type=float, metavar="STEP", help="output samples every STEP s")
     s.add_argument("--signals", metavar="A,B,...",

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import subprocess
 from collections.abc import Mapping
 
 from .errors import ModelError
@@ -127,6 +126,7 @@ def to_dot(spec, mode: Mapping[str, bool] | None = None) -> str:
 
 
 def _run_dot(exe, text, fmt) -> bytes:
+    import subprocess
     try:
         done = subprocess.run([exe, f"-T{fmt}"], input=text.encode(), capture_output=True,
                               timeout=DOT_TIMEOUT, check=False)

@@ -44,7 +44,6 @@ bondgraph.errors.ModelErrors: 1 problem in the model:
 """
 from __future__ import annotations
 
-import difflib
 import math
 import os
 import re
@@ -59,6 +58,12 @@ from .model import (BondSpec, EfficiencySpec, ElementSpec, ModelSpec, ParameterS
 from .modelfile_include import INCLUDED_KEYS, MAX_INCLUDES, IncludeReader
 from .modelfile_text import (FORMAT_VERSION, MAX_FILE_BYTES, MAX_NESTING, compose, read_bytes,
                              text_of)
+
+
+def _close_matches(word, choices, n=1, cutoff=0.6):
+    """``difflib.get_close_matches`` (imported only when an error needs a suggestion)."""
+    import difflib
+    return difflib.get_close_matches(word, choices, n=n, cutoff=cutoff)
 
 __all__ = ["load", "loads", "FORMAT_VERSION", "MAX_FILE_BYTES", "MAX_NESTING", "GROUND",
            "TOP_KEYS", "PARAMETER_KEYS", "SIGNAL_KEYS", "ELEMENT_KEYS", "SWITCH_KEYS",
@@ -142,7 +147,7 @@ def _shown(node) -> str:
 
 
 def _suggest(key: str, allowed) -> str:
-    close = difflib.get_close_matches(key, list(allowed), n=1, cutoff=0.6)
+    close = _close_matches(key, list(allowed), n=1, cutoff=0.6)
     hint = f"did you mean '{close[0]}'? " if close else ""
     return f" ({hint}expected one of: {', '.join(allowed)})"
 
@@ -304,7 +309,7 @@ class _Reader(IncludeReader):
         sections = {}
         for key, knode, vnode in top:
             if key not in TOP_KEYS:
-                close = difflib.get_close_matches(key, TOP_KEYS, n=1, cutoff=0.6)
+                close = _close_matches(key, TOP_KEYS, n=1, cutoff=0.6)
                 hint = f"did you mean '{close[0]}'? " if close else ""
                 self.fail(f"unknown top-level key '{key}' ({hint}expected one of "
                           f"{', '.join(sorted(TOP_KEYS))})", knode)
@@ -633,7 +638,7 @@ class _Reader(IncludeReader):
             if kind is None:
                 continue
             if kind not in SWITCH_KEYS:
-                close = difflib.get_close_matches(kind, list(SWITCH_KEYS), n=1, cutoff=0.6)
+                close = _close_matches(kind, list(SWITCH_KEYS), n=1, cutoff=0.6)
                 hint = f"did you mean '{close[0]}'? " if close else ""
                 self.fail(f"unknown switch kind '{kind}' ({hint}known: "
                           f"{', '.join(SWITCH_KEYS)})", knd, name)

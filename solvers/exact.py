@@ -332,6 +332,15 @@ def _sample_pending(tabs, OT, use_t_eval):
     I[LY.I_NS] = k + 1
 
 
+def _longest_gap(t0, t1, sorted_times, extra):
+    """Longest gap between consecutive cuts: ``t0``, ``t1``, the sorted times inside
+    ``(t0, t1)`` and the few ``extra`` ones (O(K), no sort of the K times)."""
+    inner = sorted_times[(sorted_times > t0) & (sorted_times < t1)]
+    extra = np.sort([t0, t1] + [w for w in extra if t0 < w < t1])
+    cuts = np.insert(inner, np.searchsorted(inner, extra), extra)
+    return float(np.max(np.diff(cuts)))
+
+
 def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched_b,
               t_eval, *, atol, max_step, max_events, zeno_events, zeno_window, window=None,
               n_signals=0, max_samples=None, progress=None):
@@ -354,9 +363,7 @@ def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched
     tabs = _Tables(n, m, gmax=bin(cache.auto_mask).count("1"),   # a guard per diode, usually
                    nw4=nw4, kt=n_signals if stats else 0)
     # every stretch ends at a schedule edge, a window edge or max_step at the latest
-    cuts = np.concatenate([[t0, t1], sched_t[(sched_t > t0) & (sched_t < t1)],
-                           [w for w in (window or ()) if t0 < w < t1]])
-    tabs.max_stretch = min(float(np.max(np.diff(np.sort(cuts)))), float(max_step))
+    tabs.max_stretch = min(_longest_gap(t0, t1, sched_t, window or ()), float(max_step))
     use_t_eval = t_eval is not None
     te = np.ascontiguousarray(t_eval if use_t_eval else np.zeros(0), dtype=float)
     # events: the edges plus some located crossings (more: the buffers grow). Sized
