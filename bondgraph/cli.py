@@ -165,6 +165,8 @@ def cmd_equations(args, out) -> int:
     from .paperform import paper_form
     overrides = _parse_set(args.set)
     spec = _load(args.model, overrides)
+    if args.averaged:
+        return _averaged_equations(spec, args, out)
     compiled = compile_model(spec)
     eq = compiled.equations
     pv = compiled.values()
@@ -190,6 +192,37 @@ def cmd_equations(args, out) -> int:
         return 0
     for s, r in zip(eq.states, eq.rhs):
         out.write(f"{dot(s.name)} = {fmt(r)}\n")
+    return 0
+
+
+def _averaged_equations(spec, args, out) -> int:
+    import sympy as sp
+
+    from .averaged import averaged_equations
+    if not (math.isfinite(args.t_end) and args.t_end > 0.0):
+        raise ModelError(f"--t-end {args.t_end:g}: expected a time > 0")
+    patterns = averaged_equations(spec, t_end=args.t_end)
+    if args.format == "json":
+        doc = {"model": spec.name, "t_end": args.t_end, "patterns": [
+            {"from": t, "pattern": eq.pattern, "states": eq.states,
+             "phases": [{"weight": str(w), "mode": mode} for w, mode in eq.phases],
+             "rhs": [str(r) for r in eq.rhs]} for t, eq in patterns]}
+        out.write(json.dumps(doc, indent=2) + "\n")
+        return 0
+    latex = args.format == "latex"
+    fmt = sp.latex if latex else str
+    c = "% " if latex else ""
+    dot = (lambda n: rf"\dot{{{sp.latex(sp.Symbol(n))}}}") if latex else (lambda n: f"d{n}/dt")
+    out.write(f"{c}model {spec.name}, state-space averaged (Middlebrook-Cuk): the conduction "
+              f"patterns of an averaged run to t = {args.t_end:g} s\n")
+    for t, eq in patterns:
+        out.write(f"\n{c}from t = {t:.6g} s:\n")
+        for k, (w, mode) in enumerate(eq.phases, 1):
+            text = ", ".join(f"{n} {'on' if v else 'off'}" for n, v in mode.items())
+            out.write(f"{c}phase {k}, weight {w}: {text}\n")
+        out.write(f"{c}states: {', '.join(eq.states)}\n")
+        for name, r in zip(eq.states, eq.rhs):
+            out.write(f"{dot(name)} = {fmt(r)}\n")
     return 0
 
 
@@ -246,7 +279,8 @@ def cmd_simulate(args, out) -> int:
             res = simulate(spec, args.t_end, window=window, method=args.method,
                            rtol=args.rtol, atol=args.atol, solver=args.solver,
                            samples=samples or _default_samples(args), dt=args.dt,
-                           signals=signals, limits=limits, progress=bar)
+                           signals=signals, limits=limits, progress=bar,
+                           averaged=args.averaged)
         finally:
             bar.close()
     for w in caught:       # numpy's overflow chatter: the failure message says it better
@@ -385,6 +419,12 @@ def _parser():
     e.add_argument("model")
     e.add_argument("--set", action="append", metavar="NAME=VALUE")
     e.add_argument("--format", choices=("text", "latex", "json"), default="text")
+    e.add_argument("--averaged", action="store_true",
+                   help="the state-space averaged model of the PWM switches (duty-weighted "
+                        "phases), in the conduction pattern selected at the initial state")
+    e.add_argument("--t-end", type=float, default=1.0, metavar="T",
+                   help="with --averaged: print every conduction pattern an averaged run "
+                        "to T s passes through (default %(default)g)")
     s = sub.add_parser("simulate", help="integrate from the model's initial values",
                        formatter_class=raw, epilog="examples:\n  bgsim simulate "
                        "models/knee_full.yaml --t-end 1 --window 0.5:1 --json\n  bgsim "
@@ -415,6 +455,9 @@ def _parser():
                    help="stiff integrator")
     s.add_argument("--solver", choices=("auto", "exact", "stiff"), default="auto",
                    help="switched models: exact piecewise-affine or stiff engine")
+    s.add_argument("--averaged", action="store_true",
+                   help="run the state-space averaged model: the PWM switches' phases "
+                        "weighted by their duty, no ripple (signals are period averages)")
     s.add_argument("--rtol", type=float, default=1e-9, metavar="R",
                    help="relative tolerance of the stiff integrator and of its energy "
                         "integrals (default %(default)g; the exact engine has none)")

@@ -207,7 +207,7 @@ class SimResult:
         if out is not None and not out.success:
             raise ValueError(f"re-run to t={t} failed: {out.message}")
         mkey = key if mi is None else out.modes[mi]
-        vals = run.evaluate(run.rt.mode(mkey), [t], xs, names)[:, 0]
+        vals = run.evaluate(run.mode_view(mkey), [t], xs, names)[:, 0]
         return dict(zip(names, vals.tolist()))
 
     def _start(self, t):

@@ -92,6 +92,13 @@ class _Run:
         self.checked: set = set()
         self.system = self._system()
 
+    def mode_view(self, key):
+        """The mode functions of an engine key (``observed``, ``energy``, ``affine``...)."""
+        return self.rt.mode(key)
+
+    def describe(self, key) -> str:
+        return self.rt.describe(key)
+
     # -- the solver-facing system --------------------------------------------------
     def _system(self) -> solvers.HybridSystem:
         rt, p, n, m = self.rt, self.p, self.n, self.m
@@ -204,7 +211,7 @@ class _Run:
 
     def storage_energies(self, key, t, x) -> dict[str, float]:
         names = [f"{s}.E" for s in self.rt.storage_names]
-        vals = self.evaluate(self.rt.mode(key), [t], x, names)[:, 0]
+        vals = self.evaluate(self.mode_view(key), [t], x, names)[:, 0]
         return dict(zip(self.rt.storage_names, vals.tolist()))
 
     def ledger(self, t0, x0, key0, t1, x1, key1, resets, include_end) -> Ledger:
@@ -227,7 +234,7 @@ class _Run:
         for rec in resets:
             if not (t0 <= rec.t < t1 or (include_end and rec.t == t1)):
                 continue
-            H = self.rt.mode(rec.new_key).energy
+            H = self.mode_view(rec.new_key).energy
             u = self.rt.inputs(rec.t, self.p)
             lost = float(H(rec.x_before[:self.n], u, self.p) - H(rec.x_after[:self.n], u, self.p))
             changed = [name for name, a, b in zip(self.rt.switch_names, rec.old_key,
@@ -304,7 +311,7 @@ def simulate(spec: ModelSpec, t_end: float, *, overrides: Mapping[str, float] | 
              solver: str = "auto", method: str = "Radau", rtol: float = 1e-9,
              atol: float = 1e-11, max_step: float = np.inf, compiler=None,
              limits: Limits | None = None, progress=None,
-             initial: Mapping[str, float] | None = None) -> SimResult:
+             initial: Mapping[str, float] | None = None, averaged: bool = False) -> SimResult:
     """Simulate ``spec`` from its initial values over ``[0, t_end]``.
 
     Parameters
@@ -339,6 +346,10 @@ def simulate(spec: ModelSpec, t_end: float, *, overrides: Mapping[str, float] | 
     initial : mapping, optional
         Start from these state values instead of the model's: state name (``p_Lm``,
         ``theta_k``) or storage name (``Lm``) -> value; the other states keep theirs.
+    averaged : bool
+        Run the state-space averaged model instead (:mod:`bondgraph.averaged`): the
+        PWM switches' phases weighted by their duty, no ripple; signals and statistics
+        are period averages, and the ledger is the averaged model's own.
 
     Returns
     -------
@@ -366,11 +377,16 @@ def simulate(spec: ModelSpec, t_end: float, *, overrides: Mapping[str, float] | 
     limits = limits or Limits()
     settings = rt.switch_settings(p)
     n_samples = _sample_count(0.0, t_end, samples, dt)
-    check_run(limits, settings, t_end=t_end, n_samples=n_samples)
-    run = _Run(spec, rt, p, signals, limits)
+    check_run(limits, [] if averaged else settings, t_end=t_end, n_samples=n_samples)
+    if averaged:
+        from .averaged import AveragedRun
+        run = AveragedRun(spec, rt, p, signals, limits)
+    else:
+        run = _Run(spec, rt, p, signals, limits)
     t_eval = _sample_times(0.0, t_end, samples, dt)
     derived0, loaded0 = rt.n_derived, rt.n_loaded
-    thin = t_eval is None and 2 * predicted_intervals(settings, t_end) > limits.max_samples
+    thin = t_eval is None and not averaged and \
+        2 * predicted_intervals(settings, t_end) > limits.max_samples
     if thin:
         t_eval = _thinned(t_end, limits)
     opts = dict(window=win, engine=solver, method=method, rtol=rtol, atol=atol,
@@ -439,7 +455,7 @@ def _result(run, out, win, t_end, events_sampling, compile_seconds, n_derived, n
             sel = np.nonzero(out.mode_index == k)[0]
             if sel.size == 0:
                 continue
-            vals = run.evaluate(rt.mode(key), t[sel], out.x[:, sel], run.sample_names)
+            vals = run.evaluate(run.mode_view(key), t[sel], out.x[:, sel], run.sample_names)
             for name, v in zip(run.sample_names, vals):
                 signals.setdefault(name, np.full(t.shape, np.nan))[sel] = v
     success, status, message = bool(out.success), int(out.status), str(out.message)
@@ -448,7 +464,7 @@ def _result(run, out, win, t_end, events_sampling, compile_seconds, n_derived, n
     ledger = None
     if out.x_final is not None and out.mode_final is not None and out.mode_final >= 0:
         key_f = out.modes[out.mode_final]
-        vals = run.evaluate(rt.mode(key_f), [out.t_final], out.x_final, run.sample_names)
+        vals = run.evaluate(run.mode_view(key_f), [out.t_final], out.x_final, run.sample_names)
         final = dict(zip(run.sample_names, vals[:, 0].tolist()))
         if success and summary is not None and win == (0.0, t_end):
             ledger = summary.ledger
@@ -463,7 +479,7 @@ def _result(run, out, win, t_end, events_sampling, compile_seconds, n_derived, n
             success, status = False, -1
             message = (f"non-finite result: {', '.join(bad[:5])}"
                        f"{' ...' if len(bad) > 5 else ''} (mode at the end: "
-                       f"{rt.describe(out.modes[out.mode_final])}, t={out.t_final:.17g})")
+                       f"{run.describe(out.modes[out.mode_final])}, t={out.t_final:.17g})")
     if ledger is not None:
         total = sum(ledger.jumps.values())
         scale = max(1.0, float(np.max(np.abs(out.x_final[:rt.n]))) if rt.n else 1.0)
@@ -476,8 +492,8 @@ def _result(run, out, win, t_end, events_sampling, compile_seconds, n_derived, n
              "n_events_located": int(out.n_events_located), "n_modes": len(out.modes),
              "n_modes_derived": int(n_derived), "n_modes_loaded": int(n_loaded),
              "n_resets": len(out.resets),
-             "modes": [{"mode": rt.describe(k), "affine": rt.mode(k).affine is not None,
-                        "from_cache": rt.mode(k).from_cache} for k in out.modes],
+             "modes": [{"mode": run.describe(k), "affine": run.mode_view(k).affine is not None,
+                        "from_cache": run.mode_view(k).from_cache} for k in out.modes],
              "compile_seconds": compile_seconds + out.derive_seconds,
              "load_seconds": float(out.load_seconds),
              "solve_seconds": float(out.solve_seconds)}

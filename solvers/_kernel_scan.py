@@ -174,6 +174,25 @@ def rtsafe(F, I, ma, nrm, ya, a, lo, hi, flo, fhi, r0, r1, rabs, sgn, target, to
 
 
 @njit(cache=True)
+def _dip_by_values(F, I, ma, nrm, ya, a, hi, gb, d, theta, tol_t):
+    """A time in ``(a, hi)`` where the guard is below ``theta``, halving the distance
+    from ``a`` (the guard leaves ``a`` downwards and has at most one minimum), and its
+    value; ``(-1, 0)`` if none above the time resolution."""
+    n1, ybuf = I[I_N1], I[I_FYBUF]
+    step = hi - a
+    for _ in range(64):
+        step *= 0.5
+        if step <= tol_t:
+            break
+        expmv(F, ma, n1, nrm, step, ya, ybuf, I[I_FW1], I[I_FW2])
+        I[I_NEXPM] += 1
+        s = d * rdot(F, gb, ybuf, n1)
+        if s < theta:
+            return a + step, s
+    return -1.0, 0.0
+
+
+@njit(cache=True)
 def _crossing_in(F, I, ma, nrm, a, b, sa, da, sb, db, thr, theta, gb, d, tol_t):
     """First time in ``[a, b]`` where the guard with rows at ``F[gb:]`` reaches
     ``theta`` on a rise above ``thr``, or -1. ``y(a)`` is at ``F[I[I_FYA]:]``."""
@@ -202,18 +221,24 @@ def _crossing_in(F, I, ma, nrm, a, b, sa, da, sb, db, thr, theta, gb, d, tol_t):
         # a start within rounding of theta must not end the root's bracket at a)
         expmv(F, ma, n1, nrm, hi - a, ya, ybuf, I[I_FW1], I[I_FW2])
         dh = d * rdot(F, gb + n1, ybuf, n1)
+        tm = -1.0
         if dh > 0.0:
             tm = rtsafe(F, I, ma, nrm, ya, a, a, hi, da, dh, gb + n1, gb + 2 * n1, gb + 4 * n1,
                         d, 0.0, tol_t)
             sm = d * rdot(F, gb, ybuf, n1)
-            if sm >= theta:
-                if slo >= theta:
-                    return tm
-            else:
+            if sm < theta:
                 lo = tm
                 slo = sm
-        elif slo >= theta:
-            return a
+        if lo == a and da < 0.0:
+            # it falls from the start yet ends above: it dipped. A stiff guard's rate can
+            # be below its own rounding once the fast part has decayed (the rate at the
+            # end, and its root, are then noise): find the dip by the values themselves
+            tq, sq = _dip_by_values(F, I, ma, nrm, ya, a, hi, gb, d, theta, tol_t)
+            if tq >= 0.0:
+                lo = tq
+                slo = sq
+        if lo == a and slo >= theta:
+            return tm if tm >= 0.0 else a
     return rtsafe(F, I, ma, nrm, ya, a, lo, hi, slo - theta, shi - theta, gb, gb + n1,
                   gb + 3 * n1, d, theta, tol_t)
 

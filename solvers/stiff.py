@@ -125,6 +125,15 @@ class _Guards:
                                REL_GUARD_TOL, self.dt)
         return self.atol
 
+    def tol_many(self, j, xs):
+        """:meth:`tol` (without ``t``) at the columns of ``xs``."""
+        g = self.gs[j]
+        if g.c is None:
+            return np.full(xs.shape[1], self.atol)
+        ac = np.abs(np.asarray(g.c, dtype=float))
+        return (REL_GUARD_TOL * (ac @ np.abs(xs[:self.n]) + abs(g.d))
+                + ac @ np.abs(self.xnoise))
+
 
 def _first_crossing(G, theta, tie, t_old, t_new, sol):
     """Earliest ``(t*, j)`` in ``(t_old, t_new]`` where a guard rises above its
@@ -140,8 +149,11 @@ def _first_crossing(G, theta, tie, t_old, t_new, sol):
     best, jbest = None, -1
     for j in range(len(G.gs)):
         s = G.s_many(j, ts, xs)
+        tols = G.tol_many(j, xs)
+        if not np.any(s[1:] > theta[j] + np.maximum(tols[:-1], tols[1:])):
+            continue
         for k in range(1, ts.size):
-            thr = theta[j] + max(G.tol(j, xs[:, k - 1]), G.tol(j, xs[:, k]))
+            thr = theta[j] + max(tols[k - 1], tols[k])
             if s[k] > thr:
                 lo = ts[k - 1]
                 if s[k - 1] > thr:

@@ -19,14 +19,15 @@ SHIPPED = sorted(n[:-5] for n in os.listdir(MODELS) if n.endswith(".yaml"))
 NONLINEAR = {"knee_full", "pwm_swing"}          # a modulated transformer: not affine
 # the stiff engine on a switched model, 1 s: a fresh Radau per PWM interval (12,800 to
 # 40,000 of them), minutes each
-SLOW = {("pwm_swing", "auto")} | {(m, "stiff") for m in ("boost", "pwm_braking", "pwm_swing")}
+SLOW = {("pwm_swing", "auto")} | {(m, "stiff") for m in ("boost", "buck", "pwm_braking",
+                                                           "pwm_swing")}
 
 CASES = [pytest.param(m, e, marks=pytest.mark.slow if (m, e) in SLOW else ())
          for m in SHIPPED for e in ("auto", "exact", "stiff")]
 
 
 def test_the_shipped_models_are_the_ones_this_file_knows():
-    assert SHIPPED == ["boost", "knee_full", "knee_reduced", "pwm_braking", "pwm_swing"]
+    assert SHIPPED == ["boost", "buck", "knee_full", "knee_reduced", "pwm_braking", "pwm_swing"]
 
 
 @pytest.mark.parametrize("model, engine", CASES)
