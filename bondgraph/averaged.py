@@ -19,6 +19,8 @@ docs/averaged.md.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 import solvers
@@ -26,6 +28,8 @@ from solvers.averaging import AveragedLayout, averaged_system, pwm_period, pwm_p
 
 from .errors import ModelError
 from .simulation import _Run
+
+HELD = "E[averaging]"     # the energy integral of what the averaged states do not hold
 
 
 class AveragedModeView:
@@ -69,9 +73,57 @@ class AveragedRun(_Run):
         self.layout = AveragedLayout(runtime.controlled, self.phases, self.period)
         self._views: dict = {}
         super().__init__(spec, runtime, p, signals, limits)
+        # one more energy integral: the ripple energy the averaged states do not hold
+        self.m += 1
+        self.energy_names += (HELD,)
+        self._energy_index[HELD] = self.m - 1
+        if signals is None:
+            self.sample_names.append(HELD)
+
+    def storage_energies(self, key, t, x) -> dict[str, float]:
+        """The storages' energy at the averaged state itself (not at the pattern's points:
+        what the averaged states do not hold is booked apart, as ``ripple``)."""
+        names = [f"{s}.E" for s in self.rt.storage_names]
+        mode = self.rt.mode(self.layout.phase_keys(key)[0])
+        vals = self.evaluate(mode, [t], x, names)[:, 0]
+        return dict(zip(self.rt.storage_names, vals.tolist()))
+
+    def ledger(self, t0, x0, key0, t1, x1, key1, resets, include_end):
+        led = super().ledger(t0, x0, key0, t1, x1, key1, resets, include_end)
+        k = self.n + self.m - 1
+        return dataclasses.replace(led, averaging={"ripple": float(x1[k] - x0[k])})
+
+    def solve(self, t_span, x0, key0=None, **kw):
+        x0 = np.asarray(x0, dtype=float)
+        if x0.size == self.n + self.m - 1:
+            x0 = np.append(x0, 0.0)
+        return super().solve(t_span, x0, key0, **kw)
 
     def _system(self) -> solvers.HybridSystem:
-        return averaged_system(super()._system(), self.phases, self.period)
+        return averaged_system(super()._system(), self.phases, self.period,
+                               coenergy=self._coenergy())
+
+    def _coenergy(self):
+        """``coenergy(t, X, k)``: the flow of an I storage's state ``p_X`` (``X.f``), the
+        effort of a C storage's ``q_X`` (``X.e``), at the columns of ``X``: ``dH/dx_k``,
+        whatever the mode."""
+        rt, p = self.rt, self.p
+        where = {s: i for i, s in enumerate(rt.signal_names)}
+        index = []
+        for name in rt.state_names:
+            sig = f"{name[2:]}.f" if name.startswith("p_") else f"{name[2:]}.e"
+            index.append(where.get(sig, -1))
+        key0 = self.layout.phase_keys([False] * self.layout.n_switches)[0]
+
+        def coenergy(t, X, k):
+            if index[k] < 0:
+                raise ModelError(f"--averaged: no co-energy signal for state "
+                                 f"{rt.state_names[k]} (discontinuous conduction)")
+            X = np.asarray(X, dtype=float)
+            tt = np.full(X.shape[1], float(t))
+            vals = rt.mode(key0).observed(tt, X[:self.n], rt.input_samples(tt, p), p)
+            return np.broadcast_to(np.asarray(vals[index[k]], dtype=float), tt.shape)
+        return coenergy
 
     def phase_keys(self, key):
         return self.layout.phase_keys(key)

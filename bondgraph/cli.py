@@ -327,7 +327,8 @@ def write_ledger(led, out, title) -> None:
     """An energy ledger as ``bg simulate`` and ``bg steady`` print it."""
     out.write(f"{title}:\n")
     for name, part in (("supplied", led.supplied), ("dissipated", led.dissipated),
-                       ("stored (change)", led.stored), ("lost in jumps", led.jumps)):
+                       ("stored (change)", led.stored), ("lost in jumps", led.jumps),
+                       ("ripple (change)", led.averaging)):
         items = ", ".join(f"{k} {v:.6g}" for k, v in part.items() if v != 0.0)
         if items:
             out.write(f"  {name:<16} {items}\n")

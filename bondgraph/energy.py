@@ -32,6 +32,9 @@ class Ledger:
     dissipated: Mapping[str, float]
     stored: Mapping[str, float]           # change in stored energy
     jumps: Mapping[str, float] = field(default_factory=dict)   # lost in state resets
+    #: averaged models in discontinuous conduction: energy in the current's ripple that the
+    #: averaged states do not hold (its change; zero over a periodic steady state)
+    averaging: Mapping[str, float] = field(default_factory=dict)
 
     @property
     def total_supplied(self) -> float:
@@ -43,7 +46,7 @@ class Ledger:
 
     @property
     def total_stored(self) -> float:
-        return float(sum(self.stored.values()))
+        return float(sum(self.stored.values()) + sum(self.averaging.values()))
 
     @property
     def residual(self) -> float:
@@ -53,8 +56,8 @@ class Ledger:
     @property
     def scale(self) -> float:
         """Largest gross energy flow, to judge the residual against."""
-        vals = [abs(v) for d in (self.supplied, self.dissipated, self.stored, self.jumps)
-                for v in d.values()]
+        vals = [abs(v) for d in (self.supplied, self.dissipated, self.stored, self.jumps,
+                                 self.averaging) for v in d.values()]
         return max(vals, default=0.0)
 
     def relative_residual(self) -> float:
@@ -65,6 +68,7 @@ class Ledger:
         return {"t0": self.t0, "t1": self.t1,
                 "supplied": dict(self.supplied), "dissipated": dict(self.dissipated),
                 "stored": dict(self.stored), "jumps": dict(self.jumps),
+                **({"averaging": dict(self.averaging)} if self.averaging else {}),
                 "total_supplied": self.total_supplied,
                 "total_dissipated": self.total_dissipated,
                 "total_stored": self.total_stored,

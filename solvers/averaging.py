@@ -172,7 +172,8 @@ class _Conduction:
     ``zbar / (d1 + d2)`` (their own mean), the idle part the current at which the diode-off
     mode holds it (its quasi-steady value, ~0 through the leakage)."""
 
-    def __init__(self, layout, j, switch, m_r, m_j, m_idle, guard):
+    def __init__(self, layout, j, switch, m_r, m_j, m_idle, guard, coenergy=None):
+        self.coenergy = coenergy
         self.r = 1 - j
         self.j, self.switch = j, switch
         self.m_r, self.m_j, self.m_idle = m_r, m_j, m_idle
@@ -189,6 +190,15 @@ class _Conduction:
         self.d1 = layout.phases[self.r][1]
         self.wj = layout.phases[j][1]
         self.T = layout.period
+
+    def coenergy_steps(self, t, ys, x):
+        """``dH/dx_k`` at each of ``ys`` less at ``x`` (they differ in ``x_k`` only): with
+        ``coenergy`` exact for any storage law; else ``|c_k| (y_k - x_k)``, exact for a
+        linear inductor whose flow the diode carries."""
+        if self.coenergy is not None:
+            co = self.coenergy(t, np.column_stack(list(ys) + [x]), self.k)
+            return [float(c - co[-1]) for c in co[:-1]]
+        return [abs(self.ck) * float(y[self.k] - x[self.k]) for y in ys]
 
     def current(self, x):
         return float(self.c @ np.asarray(x, dtype=float)[:self.c.size]) + self.d
@@ -243,7 +253,7 @@ class AveragedPattern:
     """One conduction pattern of the averaged system: its phases' modes, and where the
     averaged rates are evaluated (:meth:`points`)."""
 
-    def __init__(self, layout, system, key):
+    def __init__(self, layout, system, key, coenergy=None):
         self.layout, self.key = layout, tuple(bool(v) for v in key)
         self.phase_keys = layout.phase_keys(self.key)
         self.modes = [system.mode(k) for k in self.phase_keys]
@@ -272,7 +282,7 @@ class AveragedPattern:
             self.idle_key = tuple(off)
             guard = next(g for g in m_j.guards if g.switch == group[0][1])
             self.dcm = _Conduction(layout, j, group[0][1], self.modes[1 - j], m_j,
-                                   system.mode(self.idle_key), guard)
+                                   system.mode(self.idle_key), guard, coenergy)
 
     def points(self, t, x):
         pts = self.dcm.points(t, x) if self.dcm is not None else None
@@ -319,25 +329,32 @@ class AveragedPattern:
         affine = quadratic = forms = jac = None
         if self.dcm is None:
             def rhs(t, x):
-                return _weighted([m.rhs(t, x) for m in modes], w)
+                return np.append(_weighted([m.rhs(t, x) for m in modes], w), 0.0)
             if all(m.jac is not None for m in modes):
                 def jac(t, x):
-                    return _weighted([m.jac(t, x) for m in modes], w)
+                    J = _weighted([m.jac(t, x) for m in modes], w)
+                    return np.pad(J, ((0, 1), (0, 1)))
             if all(m.affine is not None for m in modes):
                 affine = (_weighted([m.affine[0] for m in modes], w),
                           _weighted([m.affine[1] for m in modes], w))
             if all(m.quadratic is not None for m in modes):
-                quadratic = tuple(_weighted([m.quadratic[k] for m in modes], w)
-                                  for k in range(3))
+                Q, Lq, c = (_weighted([m.quadratic[k] for m in modes], w) for k in range(3))
+                quadratic = (np.concatenate([Q, np.zeros((1,) + Q.shape[1:])]),
+                             np.concatenate([Lq, np.zeros((1,) + Lq.shape[1:])]),
+                             np.append(c, 0.0))
             if all(m.forms is not None for m in modes):
                 forms = _weighted([m.forms for m in modes], w)
         else:
+            dcm = self.dcm
+
             def rhs(t, x):
-                out = None
-                for wk, m, y in self.points(t, x):
-                    v = wk * np.asarray(m.rhs(t, y), dtype=float)
-                    out = v if out is None else out + v
-                return out
+                pts = self.points(t, x)
+                rates = [wk * np.asarray(m.rhs(t, y), dtype=float) for wk, m, y in pts]
+                # the storage's co-energy at each point, against the averaged state's: the
+                # power into what the averaged storage does not hold
+                step = dcm.coenergy_steps(t, [y for _, _, y in pts], x)
+                held = sum(s * v[dcm.k] for s, v in zip(step, rates))
+                return np.append(sum(rates[1:], rates[0]), held)
         observe = None
         if all(m.observe is not None for m in modes) and \
                 (self.dcm is None or self.dcm.m_idle.observe is not None):
@@ -389,7 +406,7 @@ class AveragedPattern:
                       c=cg, d=dg, name=f"dcm@{j + 1}")]
 
 
-def averaged_system(system, phases, period):
+def averaged_system(system, phases, period, coenergy=None):
     """The state-space averaged system of ``system`` over its PWM ``phases``.
 
     Parameters
@@ -400,11 +417,17 @@ def averaged_system(system, phases, period):
         From :func:`pwm_phases` of its controlled switches.
     period : float
         Their PWM period.
+    coenergy : callable, optional
+        ``coenergy(t, X, k)``: ``dH/dx_k`` at the columns of ``X``, the co-energy
+        variable of the storage of dynamic state ``k`` (the ledger of discontinuous conduction; default: a linear
+        inductor's, from the diode guard).
 
     Returns
     -------
     HybridSystem
-        No controlled switches and no schedule; its switches are ``layout.names``.
+        No controlled switches and no schedule; its switches are ``layout.names``. One
+        more state than ``system``, last: the energy the averaged states do not hold in
+        discontinuous conduction (the ripple's; its rate is 0 in continuous conduction).
         ``averaged.layout`` is the :class:`AveragedLayout`, ``averaged.pattern(key)`` the
         :class:`AveragedPattern` of a key.
 
@@ -437,7 +460,7 @@ def averaged_system(system, phases, period):
         key = tuple(bool(v) for v in key)
         hit = patterns.get(key)
         if hit is None:
-            hit = patterns[key] = AveragedPattern(layout, system, key)
+            hit = patterns[key] = AveragedPattern(layout, system, key, coenergy)
         return hit
 
     def mode(key):
@@ -448,7 +471,7 @@ def averaged_system(system, phases, period):
         return hit
 
     names = system.switch_names
-    avg = HybridSystem(n_states=system.n_states, n_dynamic=system.n_dynamic,
+    avg = HybridSystem(n_states=system.n_states + 1, n_dynamic=system.n_dynamic,
                        controlled=[False] * layout.n_switches, mode=mode,
                        switch_names=layout.names(names) if names else None,
                        n_signals=system.n_signals)

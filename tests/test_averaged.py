@@ -130,7 +130,7 @@ def test_buck_in_continuous_conduction_reaches_the_lossy_textbook_ratio():
     v = (D * p["Vin"] - (1 - D) * p["V_f"]) / \
         (1 + (D * p["R_on"] + (1 - D) * p["R_d"] + p["R_L"]) / p["R_load"])
     assert res.over().mean["C.e"] == pytest.approx(v, rel=1e-6)
-    _balanced(res, tol=1e-7)
+    _balanced(res)
     switching = simulate(spec, 0.05, overrides=p, window=(0.04, 0.05), solver="exact")
     assert res.over().mean["C.e"] == pytest.approx(switching.over().mean["C.e"], rel=1e-3)
 
@@ -144,7 +144,7 @@ def test_boost_in_continuous_conduction_reaches_the_lossy_textbook_ratio():
     Req = p["R_L"] + D * p["R_on"] + (1 - D) * p["R_d"]
     v = (p["Vin"] - (1 - D) * p["V_f"]) / ((1 - D) + Req / ((1 - D) * p["R_load"]))
     assert res.over().mean["C.e"] == pytest.approx(v, rel=1e-6)
-    _balanced(res, tol=1e-7)
+    _balanced(res)
     switching = simulate(spec, 0.1, overrides=p, window=(0.08, 0.1), solver="exact")
     assert res.over().mean["C.e"] == pytest.approx(switching.over().mean["C.e"], rel=3e-3)
 
@@ -163,7 +163,7 @@ def test_buck_in_discontinuous_conduction_reaches_the_textbook_ratio(duty):
     assert M > duty                                      # discontinuous indeed
     assert res.over().mean["C.e"] == pytest.approx(M * p["Vin"], rel=2e-4)
     assert "discontinuous" in res.run.describe(res.modes[res.mode_index[-1]])
-    _balanced(res, window=(0.25, 0.3), tol=1e-6)
+    _balanced(res, window=(0.25, 0.3))
     switching = simulate(spec, 0.3, overrides=p, window=(0.25, 0.3), solver="exact")
     assert res.over().mean["C.e"] == pytest.approx(switching.over().mean["C.e"], rel=5e-3)
 
@@ -177,7 +177,23 @@ def test_boost_in_discontinuous_conduction_reaches_the_textbook_ratio():
     M = (1 + math.sqrt(1 + 4 * 0.25 / K)) / 2
     assert M > 1 / (1 - 0.5)
     assert res.over().mean["C.e"] == pytest.approx(M * p["Vin"], rel=2e-4)
-    _balanced(res, window=(0.45, 0.5), tol=1e-6)
+    _balanced(res, window=(0.45, 0.5))
+
+
+def test_the_ledger_of_discontinuous_conduction_books_the_ripple_the_states_do_not_hold():
+    """From rest the buck's current ripple grows with the averaged current; the averaged
+    inductor holds only (1/2) L ibar^2. The difference is booked (``ripple``), so that the
+    ledger closes, and it is zero over a periodic steady state."""
+    spec = load(os.path.join(MODELS, "buck.yaml"))
+    p = dict(R_load=100.0)
+    res = simulate(spec, 0.05, averaged=True, overrides=p, window=(0.0, 0.002))
+    led = _balanced(res, window=(0.0, 0.002))
+    assert led.averaging["ripple"] > 1e-3 * led.total_supplied      # not a vacuous term
+    # the storage is the averaged state's: (1/2) L ibar^2 at the window's end
+    i_end = res.at(0.002)["L.f"]
+    assert led.stored["L"] == pytest.approx(0.5 * 100e-6 * i_end ** 2, rel=1e-9)
+    late = _balanced(res, window=(0.045, 0.05))
+    assert abs(late.averaging["ripple"]) <= 1e-6 * late.total_supplied
 
 
 # -- the knee's braking circuit against its switching model ---------------------------------
@@ -199,7 +215,7 @@ def test_the_averaged_braking_circuit_matches_switching_within_2_percent_at_25_6
     assert a.mean["Cuc.p"] == pytest.approx(s.mean["Cuc.p"], rel=0.02)
     assert avg.efficiency()["efficiency"] == pytest.approx(sw.efficiency()["efficiency"],
                                                            rel=0.02)
-    _balanced(avg, tol=1e-7)
+    _balanced(avg)
 
 
 # -- equations and errors -------------------------------------------------------------------
