@@ -396,6 +396,12 @@ def simulate(spec: ModelSpec, t_end: float, *, overrides: Mapping[str, float] | 
     except solvers.SampleBudgetError:
         thin, t_eval = True, _thinned(t_end, limits)
         out = run.solve((0.0, t_end), x0, t_eval=t_eval, **opts)
+    if solver == "exact" and not out.success and averaged and \
+            out.message.startswith("exact engine not applicable"):
+        raise ModelError("solver 'exact' (--solver exact) needs every mode to be affine: the "
+                         "averaged model is not, where a diode conducts discontinuously "
+                         f"({out.message.split(': ', 1)[1]}); use solver 'auto' or 'stiff'",
+                         source=spec.source_of(None))
     if solver == "exact" and not out.success and \
             out.message.startswith("exact engine not applicable"):
         raise ModelError(f"solver 'exact' (--solver exact) needs every mode to be affine: "

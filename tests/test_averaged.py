@@ -250,3 +250,24 @@ def test_averaging_a_model_without_pwm_is_a_clear_error(capsys):
     code, out, err = run_cli(capsys, "simulate", os.path.join(MODELS, "knee_reduced.yaml"),
                              "--averaged", "--t-end", "0.01")
     assert code == 2 and "no PWM switch" in err and "Traceback" not in err, err
+
+
+def test_bg_equations_averaged_without_pwm_is_a_clear_error(capsys):
+    code, out, err = run_cli(capsys, "equations", os.path.join(MODELS, "knee_reduced.yaml"),
+                             "--averaged")
+    assert code == 2 and "no PWM switch" in err and "Traceback" not in err, err
+
+
+def test_the_exact_engine_on_an_averaged_run_through_dcm_says_why_it_cannot(capsys):
+    # from rest the buck's averaged model conducts discontinuously first: not affine there
+    code, out, err = run_cli(capsys, "simulate", os.path.join(MODELS, "buck.yaml"),
+                             "--averaged", "--solver", "exact", "--t-end", "0.01")
+    assert code == 2 and "discontinuously" in err and "Traceback" not in err, err
+    # started in continuous conduction (near its steady state at 5 ohm) it runs exact
+    code, out, err = run_cli(capsys, "simulate", os.path.join(MODELS, "buck.yaml"),
+                             "--averaged", "--solver", "exact", "--t-end", "0.01", "--json",
+                             "--set", "R_load=5", "--set", "V_c0=11.5", "--set", "i_L0=2.3")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["stats"]["engine"] == "exact"
+    assert abs(doc["energy"]["residual"]) <= 1e-9 * doc["energy"]["total_supplied"]
