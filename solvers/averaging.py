@@ -27,12 +27,18 @@ Examples
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
 from .hybrid import Guard, HybridSystem, Mode
 
-__all__ = ["pwm_phases", "pwm_period", "averaged_system", "AveragedLayout", "AveragedPattern"]
+__all__ = ["pwm_phases", "pwm_period", "averaged_system", "AveragedLayout", "AveragedPattern",
+           "AveragingWarning"]
+
+
+class AveragingWarning(UserWarning):
+    """The averaged model cannot represent something the switched one does."""
 
 
 def pwm_period(settings) -> float:
@@ -219,7 +225,7 @@ class _Conduction:
         rise = self.d1 * self.T
         # z_pk = r1(z_pk / 2) * rise, r1 the rate at the mean of the rise: with r1 affine in
         # the current (a linear circuit) the secant through two currents solves it exactly
-        z0, z1 = 0.0, max(abs(zbar), 1e-300)
+        z0, z1 = 0.0, (abs(zbar) if abs(zbar) > 1e-12 else 1.0)
         r0 = self._rate(self.m_r, t, self._with_z(x, z0))
         r1 = self._rate(self.m_r, t, self._with_z(x, z1))
         slope = (r1 - r0) / (z1 - z0)
@@ -281,8 +287,14 @@ class AveragedPattern:
                 off[s] = False
             self.idle_key = tuple(off)
             guard = next(g for g in m_j.guards if g.switch == group[0][1])
-            self.dcm = _Conduction(layout, j, group[0][1], self.modes[1 - j], m_j,
-                                   system.mode(self.idle_key), guard, coenergy)
+            try:
+                self.dcm = _Conduction(layout, j, group[0][1], self.modes[1 - j], m_j,
+                                       system.mode(self.idle_key), guard, coenergy)
+            except ValueError as err:          # refused: the pattern stays continuous
+                self.rejected = set(live)
+                warnings.warn(f"averaging: {err}; the averaged model keeps continuous "
+                              "conduction there, which is wrong once the current reaches 0",
+                              AveragingWarning, stacklevel=2)
 
     def points(self, t, x):
         pts = self.dcm.points(t, x) if self.dcm is not None else None
