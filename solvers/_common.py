@@ -22,7 +22,12 @@ MAX_SWITCHES = 62
 
 
 class NotAffineError(Exception):
-    """A reached mode (or reset) cannot be handled by the exact engine."""
+    """A reached mode (or reset) cannot be handled by the exact engine; ``t``, when known,
+    is the time of the event that reached it."""
+
+    def __init__(self, message, t=None):
+        super().__init__(message)
+        self.t = t
 
 
 class SampleBudgetError(Exception):

@@ -396,26 +396,30 @@ class AveragedPattern:
             return [Guard(b, lambda t, x: 1.0, +1, c=one, d=1.0, name=f"dcm@{j + 1}")]
         if len(L.phases) != 2:
             return []
-        if flag:
+        m_j, m_r = self.modes[j], self.modes[1 - j]
+        guard = next((g for g in m_j.guards if g.switch == s), None)
+        if guard is None or guard.c is None:
+            return []
+        if m_r.affine is None:
+            if not flag:
+                return []                   # nonlinear: continuous conduction only
             dcm = self.dcm
 
             def filled(t, x):
                 return dcm.d2(t, x)[2] - dcm.wj
             return [Guard(b, filled, +1, name=f"ccm@{j + 1}")]
-        m_j, m_r = self.modes[j], self.modes[1 - j]
-        guard = next((g for g in m_j.guards if g.switch == s), None)
-        if guard is None or guard.c is None or m_r.affine is None:
-            return []
-        # the current z = c.x + d would return to zero before the phase ends: its rise in
-        # the other phase, r1 d1 T (r1 = c.(A_r x + b_r), at the mean current), exceeds 2z
-        # (the same boundary as d2 = w_j of the discontinuous model)
+        # the current z = c.x + d returns to zero before the phase ends when its rise in the
+        # other phase, r1 d1 T (r1 = c.(A_r x + b_r), at the mean current), exceeds 2z: the
+        # boundary d2 = w_j of the discontinuous model, exactly. Entering and leaving are
+        # this one affine guard and its negation, so that the selection never meets a gap
         c, d = np.asarray(guard.c, dtype=float), float(guard.d)
         A, bb = m_r.affine
         rise = L.phases[1 - j][1] * L.period
-        cg = rise * (c @ A) - 2.0 * c
-        dg = rise * float(c @ bb) - 2.0 * d
+        sign = -1.0 if flag else 1.0
+        cg = sign * (rise * (c @ A) - 2.0 * c)
+        dg = sign * (rise * float(c @ bb) - 2.0 * d)
         return [Guard(b, lambda t, x, cg=cg, dg=dg: float(cg @ x[:cg.size] + dg), +1,
-                      c=cg, d=dg, name=f"dcm@{j + 1}")]
+                      c=cg, d=dg, name=f"{'ccm' if flag else 'dcm'}@{j + 1}")]
 
 
 def averaged_system(system, phases, period, coenergy=None):

@@ -409,10 +409,12 @@ def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched
             mask = int(I[LY.I_NEED_A])
             mode = cache.get(mask)
             if not ModeCache.exact_ok(mode, m):
-                raise NotAffineError(f"mode {mode.key} has no affine form (or a guard without c)")
+                raise NotAffineError(f"mode {mode.key} has no affine form (or a guard without c)",
+                                     t=float(F[LY.F_TPEND]))
             if tabs.kt and mode.forms is None:
                 raise NotAffineError(f"mode {mode.key}: a signal is not a quadratic form of "
-                                     "the state (no exact window statistics)")
+                                     "the state (no exact window statistics)",
+                                     t=float(F[LY.F_TPEND]))
             tabs.add_mode(mask, mode)
         elif code == K.NEED_RESET:
             old, new = int(I[LY.I_NEED_A]), int(I[LY.I_NEED_B])

@@ -201,8 +201,10 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
         "exact": closed-form piecewise-affine engine (every reached mode
         needs ``affine``, ``quadratic`` when there are integrals, and guards
         with ``c``; resets must be affine). "stiff": scipy solver per mode.
-        "auto": exact, falling back to stiff when something reached is not
-        affine; stiff for more than :data:`EXACT_MAX_STATES` dynamic states.
+        "auto": exact while every mode reached is affine, stiff from one that is
+        not, exact again from the first event into an affine mode
+        (:mod:`solvers.segments`); stiff for more than :data:`EXACT_MAX_STATES`
+        dynamic states.
     method : {"Radau", "BDF", "LSODA"}
         Solver of the stiff engine.
     rtol, atol : float
@@ -273,7 +275,15 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
                   max_samples=None if max_samples is None else int(max_samples),
                   progress=progress)
     out = None
-    if engine == "exact" or (engine == "auto" and cache.n <= EXACT_MAX_STATES):
+    if engine == "auto" and cache.n <= EXACT_MAX_STATES:
+        from .segments import run_auto
+        out = run_auto(system, cache, resets, t0, t1, x0, mask0, t_eval, method=method,
+                       rtol=rtol, atol=atol, window=window, n_signals=n_signals,
+                       max_steps=max_steps, common=common)
+        t_imp = out.extra.pop("import_seconds", 0.0)   # scipy's integrators: loading
+        load_seconds += t_imp
+        t_wall += t_imp
+    elif engine == "exact":
         from .exact import run_exact
         try:
             out = run_exact(system, cache, resets, t0, t1, x0, mask0, sched_t, sched_b, t_eval,

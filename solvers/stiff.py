@@ -180,10 +180,17 @@ def _jump_noise(xnoise, x, n, rtol, atol):
     return np.maximum(np.abs(xnoise), rtol * np.abs(x[:n]) + atol)
 
 
+STOP_DELAY = 1e-6       # of the span: how long after entering an accepted mode ``stop_when`` stops
+
+
 def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval, *,
               method, rtol, atol, max_step, max_events, zeno_events, zeno_window,
-              window=None, n_signals=0, max_steps=None, max_samples=None, progress=None):
-    """Run the stiff engine (see module docstring); returns an EngineOutput."""
+              window=None, n_signals=0, max_steps=None, max_samples=None, progress=None,
+              stop_when=None):
+    """Run the stiff engine (see module docstring); returns an EngineOutput.
+
+    ``stop_when(mask)``, if given, ends the run (status 0, ``extra["stopped"]``) right after
+    an event that enters a mode it accepts: the caller goes on with another engine."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {sorted(METHODS)}")
     Solver = METHODS[method]
@@ -294,6 +301,7 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
         return out
 
     t, x = float(t0), np.array(x0, dtype=float)
+    stopped = False
     xnoise = state_noise(xscale)                          # state noise at the last event
     try:
         key = select_mode(cache.get, key0, key0, cache.auto_mask, t, x, n, rel=REL_GUARD_TOL,
@@ -308,10 +316,13 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
     bounds = [] if window is None else [b for b in window if b > t]
     if window is not None and window[0] <= t:
         snaps[0], snaps[1] = np.array(x, dtype=float), idx(key) if key is not None else -1
+    stop_at = None
     while key is not None:
         t_next = sched_t[k_edge] if k_edge < sched_t.size else t1
         if bounds and bounds[0] < t_next:
             t_next = bounds[0]
+        if stop_at is not None and stop_at < t_next:
+            t_next = stop_at
         sw = -1
         if t_next > t:
             inside[0] = window is not None and window[0] <= t and t_next <= window[1]
@@ -320,6 +331,11 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
                 status, message = -1, err
                 break
             x = np.array(x, dtype=float)
+        if stop_at is not None and sw < 0 and t >= stop_at and t < t1 and \
+                not (bounds and t >= bounds[0]) and \
+                not (k_edge < sched_t.size and t >= sched_t[k_edge]):
+            stopped = True
+            break
         if bounds and sw < 0 and t >= bounds[0]:
             which = 0 if bounds[0] == window[0] else 2
             snaps[which], snaps[which + 1] = np.array(x, dtype=float), idx(key)
@@ -366,6 +382,10 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
         counters["nsw"] += new_key != key
         ring.append((t, (key ^ new_key) | (1 << sw)))
         key, x = new_key, np.array(x_post, dtype=float)
+        # a mode the caller's engine takes: go on a little (out of the guards' noise bands,
+        # where that engine's own selection agrees), then stop
+        stop_at = min(t1, t + STOP_DELAY * (t1 - t0)) if stop_when is not None and \
+            t < t1 and stop_when(key) else None
         if len(ring) == ring.maxlen and t - ring[0][0] <= zeno_window:
             mask = 0
             for _, mk in ring:
@@ -378,7 +398,7 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
         if len(ev[0]) >= max_events:
             status, message = -1, f"max_events={max_events} reached at t={t:.17g}"
             break
-    if status == 0 and key is not None:
+    if status == 0 and key is not None and not stopped:
         if te is not None:
             while te_pos < te.size:
                 sample(te[te_pos], x, key)
@@ -388,8 +408,10 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
     N = cache.N
     extra = {"t_final": float(t), "x_final": np.array(x, dtype=float),
              "mode_final": idx(key) if key is not None else -1}
+    if stopped:
+        extra["stopped"] = True
     if window is not None and status == 0:
-        if snaps[2] is None:
+        if snaps[2] is None and not stopped:
             snaps[2], snaps[3] = np.array(x, dtype=float), idx(key)
         extra["window"] = quad.result(*window) if n_signals else None
         extra["snapshots"] = tuple(snaps)

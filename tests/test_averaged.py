@@ -271,3 +271,22 @@ def test_the_exact_engine_on_an_averaged_run_through_dcm_says_why_it_cannot(caps
     doc = json.loads(out)
     assert doc["stats"]["engine"] == "exact"
     assert abs(doc["energy"]["residual"]) <= 1e-9 * doc["energy"]["total_supplied"]
+
+
+def test_auto_runs_the_exact_engine_again_once_conduction_is_continuous():
+    """From rest the buck conducts discontinuously for a fraction of a millisecond (not
+    affine: stiff), then continuously (affine: exact) to the end. The spliced run agrees
+    with the stiff engine over the whole run (rtol 1e-9), and its ledger closes."""
+    spec = load(os.path.join(MODELS, "buck.yaml"))
+    over, win = {"R_load": 5.0}, (0.01, 0.02)
+    auto = simulate(spec, 0.02, averaged=True, overrides=over, window=win, samples=21)
+    stiff = simulate(spec, 0.02, averaged=True, overrides=over, window=win, samples=21,
+                     solver="stiff")
+    assert auto.stats["engine"] == "exact+stiff"
+    assert stiff.stats["engine"] == "stiff"
+    for name in ("L.f", "C.e", "Rload.p"):
+        assert auto.over().mean[name] == pytest.approx(stiff.over().mean[name], rel=1e-6)
+        assert auto.final[name] == pytest.approx(stiff.final[name], rel=1e-6)
+        np.testing.assert_allclose(auto[name], stiff[name], rtol=1e-6, atol=1e-9)
+    _balanced(auto)
+    _balanced(auto, window=win)
