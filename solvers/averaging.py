@@ -179,7 +179,7 @@ class _Conduction:
     mode holds it (its quasi-steady value, ~0 through the leakage)."""
 
     def __init__(self, layout, j, switch, m_r, m_j, m_idle, guard, coenergy=None):
-        self.coenergy = coenergy
+        self.coenergy, self._slope = coenergy, None
         self.r = 1 - j
         self.j, self.switch = j, switch
         self.m_r, self.m_j, self.m_idle = m_r, m_j, m_idle
@@ -199,12 +199,23 @@ class _Conduction:
 
     def coenergy_steps(self, t, ys, x):
         """``dH/dx_k`` at each of ``ys`` less at ``x`` (they differ in ``x_k`` only): with
-        ``coenergy`` exact for any storage law; else ``|c_k| (y_k - x_k)``, exact for a
-        linear inductor whose flow the diode carries."""
-        if self.coenergy is not None:
-            co = self.coenergy(t, np.column_stack(list(ys) + [x]), self.k)
-            return [float(c - co[-1]) for c in co[:-1]]
-        return [abs(self.ck) * float(y[self.k] - x[self.k]) for y in ys]
+        ``coenergy`` for any storage law (its slope taken once when the law is linear
+        there: three points on a line), else ``|c_k| (y_k - x_k)``, exact for a linear
+        inductor whose flow the diode carries."""
+        if self.coenergy is None:
+            return [abs(self.ck) * float(y[self.k] - x[self.k]) for y in ys]
+        if self._slope is None:
+            h = max(abs(float(x[self.k])), 1e-9)
+            probe = [np.array(x, dtype=float) for _ in range(3)]
+            for i, y in enumerate(probe):
+                y[self.k] += i * h
+            c0, c1, c2 = self.coenergy(t, np.column_stack(probe), self.k)
+            linear = abs(c2 - 2.0 * c1 + c0) <= 1e-9 * (abs(c1 - c0) + 1e-300)
+            self._slope = (c1 - c0) / h if linear else np.nan
+        if np.isfinite(self._slope):
+            return [self._slope * float(y[self.k] - x[self.k]) for y in ys]
+        co = self.coenergy(t, np.column_stack(list(ys) + [x]), self.k)
+        return [float(c - co[-1]) for c in co[:-1]]
 
     def current(self, x):
         return float(self.c @ np.asarray(x, dtype=float)[:self.c.size]) + self.d
