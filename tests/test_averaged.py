@@ -290,3 +290,11 @@ def test_auto_runs_the_exact_engine_again_once_conduction_is_continuous():
         np.testing.assert_allclose(auto[name], stiff[name], rtol=1e-6, atol=1e-9)
     _balanced(auto)
     _balanced(auto, window=win)
+    # a window across the engines' joints: merged statistics
+    whole_a, whole_s = auto.over((0.0, 0.02)), stiff.over((0.0, 0.02))
+    for name in ("L.f", "C.e"):
+        assert whole_a.mean[name] == pytest.approx(whole_s.mean[name], rel=1e-6)
+        assert whole_a.rms[name] == pytest.approx(whole_s.rms[name], rel=1e-6)
+        assert whole_a.max[name] == pytest.approx(whole_s.max[name], rel=1e-6)
+        assert whole_a.t_max[name] == pytest.approx(whole_s.t_max[name], rel=1e-3, abs=1e-7)
+    assert whole_a.min["L.f"] == pytest.approx(whole_s.min["L.f"], abs=1e-9)
