@@ -5,7 +5,7 @@ A run starts on the exact engine. When it reaches a mode that is not affine (at 
 from there until an event enters a mode the exact engine can take; then the exact engine
 again, and so on. An averaged converter starting from rest is the case in point: a
 fraction of a millisecond of discontinuous conduction (not affine), then continuous
-conduction (affine) to the end. After :data:`MAX_EXACT_PARTS` exact parts (a model that
+conduction (affine) to the end. After :data:`MAX_EXACT_PARTS` exact attempts (a model that
 alternates between affine and other modes all the time), the stiff engine finishes the run.
 
 The parts are spliced into one :class:`~solvers._common.EngineOutput`: samples, events,
@@ -57,11 +57,13 @@ def run_auto(system, cache, resets, t0, t1, x0, mask0, t_eval, *, method, rtol, 
                                                     mode.forms is None)
 
     parts = []
+    attempts = 0                  # exact runs started (a failed one may leave no part)
     t, x, mask, first, exact = float(t0), np.asarray(x0, dtype=float), mask0, True, True
     eps = time_resolution(t0, t1)
     while True:
         sched_t, sched_b, mask = prepare_schedule(system, cache, t, t1, mask)
         if exact:
+            attempts += 1
             try:
                 out = run_exact(system, cache, resets, t, t1, x, mask, sched_t, sched_b,
                                 _te(t_eval, t, t1, first), atol=atol,
@@ -91,7 +93,7 @@ def run_auto(system, cache, resets, t0, t1, x0, mask0, t_eval, *, method, rtol, 
         t_load = time.perf_counter()
         from .stiff import run_stiff               # scipy's integrators: loading, not solving
         imported += time.perf_counter() - t_load
-        gave_up = sum(o.engine == "exact" for o, _, _ in parts) >= MAX_EXACT_PARTS
+        gave_up = attempts >= MAX_EXACT_PARTS
         out = run_stiff(system, cache, resets, t, t1, x, mask, sched_t, sched_b,
                         _te(t_eval, t, t1, first), method=method, rtol=rtol, atol=atol,
                         window=_clip(window, t, t1), n_signals=n_signals, max_steps=max_steps,
