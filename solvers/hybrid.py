@@ -279,7 +279,7 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
         from .segments import run_auto
         out = run_auto(system, cache, resets, t0, t1, x0, mask0, t_eval, method=method,
                        rtol=rtol, atol=atol, window=window, n_signals=n_signals,
-                       max_steps=max_steps, common=common)
+                       max_steps=max_steps, common=common, schedule=(sched_t, sched_b, mask0))
         t_imp = out.extra.pop("import_seconds", 0.0)   # scipy's integrators: loading
         load_seconds += t_imp
         t_wall += t_imp

@@ -41,10 +41,11 @@ def _te(t_eval, a, b, first):
 
 
 def run_auto(system, cache, resets, t0, t1, x0, mask0, t_eval, *, method, rtol, atol, window,
-             n_signals, max_steps, common):
+             n_signals, max_steps, common, schedule=None):
     """Run ``[t0, t1]`` with the exact engine where it applies and the stiff one elsewhere.
 
-    ``common`` holds the engines' shared options (``max_step``, ``max_events``, ...).
+    ``common`` holds the engines' shared options (``max_step``, ``max_events``, ...);
+    ``schedule``, :func:`prepare_schedule` over ``[t0, t1]`` if the caller has it.
     Returns an :class:`EngineOutput`; raises nothing the engines would not.
     """
     from .exact import run_exact
@@ -61,7 +62,10 @@ def run_auto(system, cache, resets, t0, t1, x0, mask0, t_eval, *, method, rtol, 
     t, x, mask, first, exact = float(t0), np.asarray(x0, dtype=float), mask0, True, True
     eps = time_resolution(t0, t1)
     while True:
-        sched_t, sched_b, mask = prepare_schedule(system, cache, t, t1, mask)
+        if schedule is not None:
+            (sched_t, sched_b, mask), schedule = schedule, None
+        else:
+            sched_t, sched_b, mask = prepare_schedule(system, cache, t, t1, mask)
         if exact:
             attempts += 1
             try:
