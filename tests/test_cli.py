@@ -208,3 +208,25 @@ def test_the_cli_tolerances_default_to_the_apis():
     defaults = inspect.signature(simulate).parameters
     args = _parser().parse_args(["simulate", REDUCED])
     assert args.rtol == defaults["rtol"].default and args.atol == defaults["atol"].default
+
+
+def test_the_summary_does_not_depend_on_the_samples_nobody_prints(capsys, tmp_path):
+    """Without --out or --plot only the run's ends are sampled; the printed summary (final
+    values, exact window statistics, ledger) is the one a 2001-point grid gives, and --out
+    still writes the grid."""
+    model = os.path.join(MODELS, "pwm_braking.yaml")
+    common = ["simulate", model, "--set", "f_pwm=25600", "--t-end", "0.02", "--json"]
+    code, out_a, err = run_cli(capsys, *common)
+    assert code == 0, err
+    code, out_b, err = run_cli(capsys, *common, "--samples", "2001")
+    assert code == 0, err
+    a, b = json.loads(out_a), json.loads(out_b)
+    for part in ("final", "mean", "rms", "min", "max"):
+        for k, v in b[part].items():
+            assert a[part][k] == pytest.approx(v, rel=1e-12, abs=1e-15), (part, k)
+    assert a["energy"]["total_supplied"] == pytest.approx(b["energy"]["total_supplied"],
+                                                          rel=1e-12)
+    path = tmp_path / "run.npz"
+    code, _, err = run_cli(capsys, *common, "--out", str(path))
+    assert code == 0, err
+    assert np.load(path)["t"].size == 2001
