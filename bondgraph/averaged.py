@@ -209,7 +209,7 @@ def _pattern_equations(spec, run, key) -> AveragedEquations:
     if len(controlled) == 1 and len(layout.phases) == 2:
         text = str(controlled[0].option("duty", 0.5))
         pnames = {p.name: sym(p.name) for p in spec.parameters}
-        duty = sp.Float(text) if _is_number(text) else parse_expression(text, pnames)
+        duty = sp.Float(float(text)) if _is_number(text) else parse_expression(text, pnames)
         weights = [duty if on else 1 - duty for (on,), _ in layout.phases]
     phases, parts, states = [], [], None
     for w, full in zip(weights, layout.phase_keys(key)):
