@@ -207,6 +207,18 @@ class DiskCache:
         except (OSError, ValueError, SyntaxError, KeyError, TypeError):
             return None
 
+    def mode_source(self, key) -> str | None:
+        """The generated source of a cached mode (our own code, from a trusted file), or
+        None."""
+        base = os.path.join(self.dir, _bits(key))
+        try:
+            if not (self.enabled and self._trusted(base + ".py")):
+                return None
+            with open(base + ".py", encoding="utf-8") as fh:
+                return fh.read()
+        except OSError:
+            return None
+
     def store_mode(self, key, sources: dict, meta: dict) -> None:
         """Write a mode's generated sources (name -> ``def`` text) and metadata."""
         if not self.enabled:

@@ -452,8 +452,9 @@ def _parser():
     s.add_argument("--dt", type=float, metavar="STEP", help="output samples every STEP s")
     s.add_argument("--signals", metavar="A,B,...",
                    help="evaluate and write only these signals")
-    s.add_argument("--method", choices=("Radau", "BDF", "LSODA"), default="Radau",
-                   help="stiff integrator")
+    s.add_argument("--method", choices=("Radau", "BDF", "LSODA", "EXPRB"), default="Radau",
+                   help="stiff integrator (EXPRB: compiled exponential Rosenbrock steps "
+                   "for smooth nonlinear modes)")
     s.add_argument("--solver", choices=("auto", "exact", "stiff"), default="auto",
                    help="switched models: exact piecewise-affine or stiff engine")
     s.add_argument("--averaged", action="store_true",

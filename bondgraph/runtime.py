@@ -103,6 +103,7 @@ class Runtime:
         self.disk = disk
         self.derive = derive
         self._modes: dict[tuple, ModeFunctions] = {}
+        self._sources: dict[tuple, str] = {}    # generated source of modes derived here
         self.n_derived = self.n_loaded = 0       # modes derived (sympy) / loaded from disk
 
     # -- numbers ----------------------------------------------------------------
@@ -182,12 +183,23 @@ class Runtime:
             self.n_derived += 1
             if self.disk is not None:
                 self.disk.store_mode(key, sources, meta)
-            space = compile_source("\n".join(sources.values()))
+            self._sources[key] = "\n".join(sources.values())
+            space = compile_source(self._sources[key])
             funcs = {name: space[name] for name in sources}
         else:
             funcs, meta = cached
             self.n_loaded += 1
         return assemble_mode(key, funcs, meta, time.perf_counter() - t0, cached is not None)
+
+    def mode_source(self, key) -> str | None:
+        """The generated source of a mode's functions (for :mod:`bondgraph.tape`), or None
+        when it is not at hand."""
+        key = tuple(bool(v) for v in key)
+        self.mode(key)
+        text = self._sources.get(key)
+        if text is None and self.disk is not None:
+            text = self._sources[key] = self.disk.mode_source(key)
+        return text
 
     def check_mode(self, mf: ModeFunctions, u, p, where=None) -> None:
         """Re-check the mode's symbolic decisions at the run's numbers ``(u, p)``.

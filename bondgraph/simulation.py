@@ -89,6 +89,8 @@ class _Run:
         self._obs_index = {s: i for i, s in enumerate(rt.signal_names)}
         self._energy_index = {s: i for i, s in enumerate(self.energy_names)}
         self._plans: dict = {}
+        self._tapes: dict = {}
+        self.want_compiled = False           # tapes for the stiff engine's EXPRB method
         self.checked: set = set()
         self.system = self._system()
 
@@ -132,7 +134,8 @@ class _Run:
                 tuple(guards), affine=affine,
                 quadratic=None if mf.quadratic is None else mf.quadratic(u0, p),
                 forms=self._forms(mf) if affine is not None else None,
-                observe=lambda t, X, mf=mf: self.evaluate(mf, t, X, self.stat_names))
+                observe=lambda t, X, mf=mf: self.evaluate(mf, t, X, self.stat_names),
+                compiled=self._compiled(key, mf) if self.want_compiled else None)
 
         def reset(old, new, t, x):
             mf = rt.mode(new)
@@ -156,6 +159,27 @@ class _Run:
                                     reset=reset, reset_affine=reset_affine,
                                     switch_names=list(rt.switch_names),
                                     n_signals=len(self.stat_names))
+
+    def _compiled(self, key, mf):
+        """The mode's tapes (:func:`bondgraph.tape.compiled_mode`), or None when its
+        equations are outside the tape grammar (Radau integrates it then), its inputs vary
+        in time, or its source is not at hand."""
+        if key in self._tapes:
+            return self._tapes[key]
+        from .tape import TapeError, compiled_mode
+        cm = None
+        source = None if self.rt.time_varying else self.rt.mode_source(key)
+        if source is not None:
+            signals = [("x", self._state_index[s]) if s in self._state_index
+                       else ("obs", self._obs_index[s]) for s in self.stat_names]
+            try:
+                cm = compiled_mode(source, n=self.n, u=self.u0, p=self.p,
+                                   guard_affine=[g[3] is not None for g in mf.guards],
+                                   signals=signals)
+            except TapeError:
+                cm = None
+        self._tapes[key] = cm
+        return cm
 
     def _forms(self, mf):
         """The statistics' signals in mode ``mf`` as rows over ``vech(y y^T)``, or None if
@@ -247,6 +271,7 @@ class _Run:
     def solve(self, t_span, x0, key0=None, *, t_eval=None, window=None, engine="auto",
               method="Radau", rtol=1e-9, atol=1e-11, max_step=np.inf, progress=None):
         lim = self.limits
+        self.want_compiled = method == "EXPRB"
         out = solvers.simulate_hybrid(self.system, t_span, x0, key0, engine=engine,
                                       method=method, rtol=rtol, atol=atol, max_step=max_step,
                                       t_eval=t_eval, window=window, max_events=lim.max_events,
@@ -335,6 +360,9 @@ def simulate(spec: ModelSpec, t_end: float, *, overrides: Mapping[str, float] | 
     solver : ``"auto"``, ``"exact"`` or ``"stiff"``
         ``auto`` runs the exact piecewise-affine engine when every mode reached is affine.
     method, rtol, atol, max_step : the stiff engine's integrator and tolerances
+        (``"Radau"``, ``"BDF"``, ``"LSODA"`` or ``"EXPRB"``: compiled exponential
+        Rosenbrock segments for the modes whose equations have tapes,
+        :mod:`solvers.nonlinear`)
     limits : Limits, optional
         The run's budget (:class:`bondgraph.limits.Limits`): a schedule or sample grid
         beyond it is refused before anything is allocated (:class:`BudgetError`); too
@@ -498,6 +526,7 @@ def _result(run, out, win, t_end, events_sampling, compile_seconds, n_derived, n
              "n_events_located": int(out.n_events_located), "n_modes": len(out.modes),
              "n_modes_derived": int(n_derived), "n_modes_loaded": int(n_loaded),
              "n_resets": len(out.resets),
+             "segments_compiled": int(out.segments_compiled),
              "modes": [{"mode": run.describe(k), "affine": run.mode_view(k).affine is not None,
                         "from_cache": run.mode_view(k).from_cache} for k in out.modes],
              "compile_seconds": compile_seconds + out.derive_seconds,

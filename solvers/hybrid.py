@@ -97,6 +97,9 @@ class Mode:
     observe : callable or None
         ``observe(t, X) -> (k, len(t))``: the signals at states ``X`` (columns of the
         full state): window statistics on the stiff engine.
+    compiled : solvers.nonlinear.CompiledMode or None
+        Tapes of the mode's equations: the stiff engine's ``method="EXPRB"`` integrates
+        it in compiled code (otherwise by Radau).
     """
 
     key: tuple
@@ -107,6 +110,7 @@ class Mode:
     quadratic: tuple | None = None
     forms: np.ndarray | None = None
     observe: Callable | None = None
+    compiled: object | None = None
 
 
 @dataclass
@@ -179,7 +183,8 @@ def _assemble(out, cache, t_wall, n_switches, window, n_signals):
         solve_seconds=max(t_wall - cache.derive_seconds, 0.0), engine=out.engine,
         n_expm=out.n_expm, derive_seconds=cache.derive_seconds,
         t_final=out.extra.get("t_final"), x_final=out.extra.get("x_final"),
-        mode_final=out.extra.get("mode_final"), window_stats=stats, window_states=snaps)
+        mode_final=out.extra.get("mode_final"), window_stats=stats, window_states=snaps,
+        segments_compiled=int(out.extra.get("segments_compiled", 0)))
 
 
 def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Radau",
@@ -205,8 +210,10 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
         not, exact again from the first event into an affine mode
         (:mod:`solvers.segments`); stiff for more than :data:`EXACT_MAX_STATES`
         dynamic states.
-    method : {"Radau", "BDF", "LSODA"}
-        Solver of the stiff engine.
+    method : {"Radau", "BDF", "LSODA", "EXPRB"}
+        Solver of the stiff engine. "EXPRB": compiled exponential Rosenbrock segments
+        (:mod:`solvers.nonlinear`) in the modes that bring tapes (``Mode.compiled``),
+        Radau in the others.
     rtol, atol : float
         Stiff engine tolerances; ``atol`` is also the absolute tolerance of
         guards without ``c``. Affine guards are judged on a scale-aware noise

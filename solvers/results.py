@@ -168,6 +168,9 @@ class HybridResult(_Bunch):
         indices of the modes they were reached in.
     load_seconds : float
         Loading the compiled kernel (the first run in a process), not in ``solve_seconds``.
+    segments_compiled : int
+        Stiff engine, ``method="EXPRB"``: the segments integrated by the compiled
+        exponential Rosenbrock kernel (the others by Radau).
     """
 
     t: np.ndarray
@@ -197,6 +200,7 @@ class HybridResult(_Bunch):
     window_stats: object = None
     window_states: tuple | None = None
     load_seconds: float = 0.0
+    segments_compiled: int = 0
 
 
 @dataclass(frozen=True, repr=False)

@@ -37,7 +37,9 @@ from .selection import (REL_GUARD_TOL, InconsistentModeError, guard_noise, jump_
 
 __all__ = ["run_stiff", "METHODS"]
 
-METHODS = {"Radau": Radau, "BDF": BDF, "LSODA": LSODA}
+METHODS = {"Radau": Radau, "BDF": BDF, "LSODA": LSODA, "EXPRB": Radau}
+# "EXPRB": compiled exponential Rosenbrock segments (solvers.nonlinear) for the modes that
+# bring tapes (Mode.compiled), Radau for the others
 N_CHECK = 8
 EPS = np.finfo(float).eps
 # Gauss-Legendre nodes and weights on [0, 1]: 5 points (degree 9) for the window
@@ -206,7 +208,7 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
     ts, xs, ms = [], [], []
     ev = ([], [], [], [], [])
     rs = ([], [], [], [], [])
-    counters = dict(nfev=0, njev=0, nlu=0, nsteps=0, nsw=0, nloc=0)
+    counters = dict(nfev=0, njev=0, nlu=0, nsteps=0, nsw=0, nloc=0, compiled=0)
     ring = deque(maxlen=zeno_events + 1)
     te = None if t_eval is None else np.asarray(t_eval, dtype=float)
     te_pos = 0
@@ -249,9 +251,11 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
                 return t, x, mode.guards[j].switch, None   # violated at start (a reset)
             theta[j] = max(s0, 0.0)
             tie[j] = s0 >= -tol0
-        kw = {} if mode.jac is None else {"jac": mode.jac}
         nonfinite = (f"the state became non-finite (NaN or infinite) after t={t:.17g}, in "
                      f"mode {switches_state(system, key)}")
+        if method == "EXPRB" and mode.compiled is not None:
+            return compiled_segment(mode, key, t, x, t_next, theta, tie, xnoise, nonfinite)
+        kw = {} if mode.jac is None else {"jac": mode.jac}
         try:
             solver = Solver(mode.rhs, t, x, t_next, rtol=rtol, atol=atol, max_step=max_step,
                             **kw)
@@ -299,6 +303,50 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
         if out[1] is None:
             out = (t_next, solver.y.copy(), -1, None)
         return out
+
+    h_last: dict = {}                 # EXPRB: the last step size in each mode
+
+    def compiled_segment(mode, key, t, x, t_next, theta, tie, xnoise, nonfinite):
+        """:func:`segment` on the compiled kernel, stopping at the requested samples."""
+        nonlocal te_pos
+        from .nonlinear import SEG_CROSS, SEG_END, SEG_NONFINITE, run_segment
+        while True:
+            if te is not None:
+                while te_pos < te.size and te[te_pos] <= t and te[te_pos] < t_next:
+                    sample(te[te_pos], x, key)
+                    te_pos += 1
+            t_stop = t_next
+            if te is not None and te_pos < te.size and te[te_pos] < t_next:
+                t_stop = float(te[te_pos])
+            if max_steps is not None and counters["nsteps"] >= max_steps:
+                return t, x, -1, (f"max_steps={max_steps} reached at t={t:.17g}, in mode "
+                                  f"{switches_state(system, key)}")
+            code, t, x, j, h = run_segment(
+                mode.compiled, mode, t, x, t_stop, h_last.get(key, t_stop - t), n,
+                theta=theta, tie=tie, xnoise=xnoise, rtol=rtol, atol=atol,
+                max_step=max_step, rel=REL_GUARD_TOL, dt_res=dt_res, quad=quad,
+                inside=inside[0], counters=counters)
+            h_last[key] = h
+            counters["compiled"] += 1
+            np.maximum(xscale, np.abs(x[:n]), out=xscale)
+            if code == SEG_NONFINITE:
+                return t, x, -1, nonfinite
+            if code == SEG_CROSS:
+                return t, x, mode.guards[j].switch, None
+            if code != SEG_END:
+                return t, x, -1, (f"EXPRB: the step size underflowed at t={t:.17g}, in mode "
+                                  f"{switches_state(system, key)}")
+            if progress is not None:
+                progress(float(t))
+            if t_stop >= t_next:
+                t = t_next
+                if te is None:
+                    sample(t, x, key)
+                elif t >= t1:
+                    while te_pos < te.size and te[te_pos] <= t:
+                        sample(te[te_pos], x, key)
+                        te_pos += 1
+                return t, x, -1, None
 
     t, x = float(t0), np.array(x0, dtype=float)
     stopped = False
@@ -407,7 +455,8 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
             sample(t, x, key)
     N = cache.N
     extra = {"t_final": float(t), "x_final": np.array(x, dtype=float),
-             "mode_final": idx(key) if key is not None else -1}
+             "mode_final": idx(key) if key is not None else -1,
+             "segments_compiled": counters["compiled"]}
     if stopped:
         extra["stopped"] = True
     if window is not None and status == 0:
