@@ -314,7 +314,12 @@ def _report(res, spec, out) -> None:
                       f"{ws.window[1]:g}] s: mean {ws.mean[key]: .6g}, rms {ws.rms[key]: .6g}, "
                       f"min {ws.min[key]: .6g}, max {ws.max[key]: .6g}\n")
     st = res.stats
-    out.write(f"  engine {st['engine']}: {st['n_mode_switches']} mode switches, "
+    engine = st["engine"]
+    if engine == "stiff":
+        method = (getattr(res, "options", None) or {}).get("method", "Radau")
+        engine += " (EXPRB segments)" if st.get("segments_compiled") else \
+            f" ({'Radau' if method in ('auto', 'EXPRB') else method})"
+    out.write(f"  engine {engine}: {st['n_mode_switches']} mode switches, "
               f"{st['n_events_located']} events located, {st['n_modes']} modes "
               f"({st['n_modes_derived']} derived), solve {st['solve_seconds']:.3g} s\n")
     eff = res.efficiency()
@@ -452,9 +457,9 @@ def _parser():
     s.add_argument("--dt", type=float, metavar="STEP", help="output samples every STEP s")
     s.add_argument("--signals", metavar="A,B,...",
                    help="evaluate and write only these signals")
-    s.add_argument("--method", choices=("Radau", "BDF", "LSODA", "EXPRB"), default="Radau",
-                   help="stiff integrator (EXPRB: compiled exponential Rosenbrock steps "
-                   "for smooth nonlinear modes)")
+    s.add_argument("--method", choices=("auto", "EXPRB", "Radau", "BDF", "LSODA"),
+                   default="auto", help="stiff integrator (auto = EXPRB: compiled "
+                   "exponential Rosenbrock steps for smooth modes, Radau for the others)")
     s.add_argument("--solver", choices=("auto", "exact", "stiff"), default="auto",
                    help="switched models: exact piecewise-affine or stiff engine")
     s.add_argument("--averaged", action="store_true",

@@ -175,7 +175,9 @@ class _Run:
             try:
                 cm = compiled_mode(source, n=self.n, u=self.u0, p=self.p,
                                    guard_affine=[g[3] is not None for g in mf.guards],
-                                   signals=signals)
+                                   signals=signals,
+                                   balance=[1.0 if kind == "supplied" else -1.0
+                                            for _, kind in self.rt.ledger])
             except TapeError:
                 cm = None
         self._tapes[key] = cm
@@ -269,9 +271,9 @@ class _Run:
 
     # -- one engine run ------------------------------------------------------------------
     def solve(self, t_span, x0, key0=None, *, t_eval=None, window=None, engine="auto",
-              method="Radau", rtol=1e-9, atol=1e-11, max_step=np.inf, progress=None):
+              method="auto", rtol=1e-9, atol=1e-11, max_step=np.inf, progress=None):
         lim = self.limits
-        self.want_compiled = method == "EXPRB"
+        self.want_compiled = method in ("auto", "EXPRB")
         out = solvers.simulate_hybrid(self.system, t_span, x0, key0, engine=engine,
                                       method=method, rtol=rtol, atol=atol, max_step=max_step,
                                       t_eval=t_eval, window=window, max_events=lim.max_events,
@@ -333,7 +335,7 @@ def _sample_times(t0, t_end, samples, dt):
 
 def simulate(spec: ModelSpec, t_end: float, *, overrides: Mapping[str, float] | None = None,
              window=None, samples=DEFAULT_SAMPLES, dt: float | None = None, signals=None,
-             solver: str = "auto", method: str = "Radau", rtol: float = 1e-9,
+             solver: str = "auto", method: str = "auto", rtol: float = 1e-9,
              atol: float = 1e-11, max_step: float = np.inf, compiler=None,
              limits: Limits | None = None, progress=None,
              initial: Mapping[str, float] | None = None, averaged: bool = False) -> SimResult:
@@ -360,9 +362,9 @@ def simulate(spec: ModelSpec, t_end: float, *, overrides: Mapping[str, float] | 
     solver : ``"auto"``, ``"exact"`` or ``"stiff"``
         ``auto`` runs the exact piecewise-affine engine when every mode reached is affine.
     method, rtol, atol, max_step : the stiff engine's integrator and tolerances
-        (``"Radau"``, ``"BDF"``, ``"LSODA"`` or ``"EXPRB"``: compiled exponential
-        Rosenbrock segments for the modes whose equations have tapes,
-        :mod:`solvers.nonlinear`)
+        (``"auto"``, the default, and ``"EXPRB"``: compiled exponential Rosenbrock
+        segments for the modes whose equations have tapes, :mod:`solvers.nonlinear`,
+        Radau for the others; or ``"Radau"``, ``"BDF"``, ``"LSODA"`` throughout)
     limits : Limits, optional
         The run's budget (:class:`bondgraph.limits.Limits`): a schedule or sample grid
         beyond it is refused before anything is allocated (:class:`BudgetError`); too

@@ -187,7 +187,8 @@ def _function(source, name):
 
 
 def tape_of(source: str, name: str, *, n: int, nu: int, np_: int) -> Tape:
-    """The tape of the generated function ``name(t, x, u, p)`` in ``source``.
+    """The tape of the generated function ``name(t, x, u, p)`` (or ``name(x, u, p)``) in
+    ``source``.
 
     Parameters
     ----------
@@ -204,6 +205,8 @@ def tape_of(source: str, name: str, *, n: int, nu: int, np_: int) -> Tape:
     """
     fn = _function(source, name)
     args = [a.arg for a in fn.args.args]
+    if len(args) == 3:                  # (x, u, p): the stored energy
+        args = ["_bg_no_time"] + args
     if len(args) != 4:
         raise TapeError(f"{name} does not take (t, x, u, p)")
     sizes = (1, n, nu, np_)
@@ -282,7 +285,7 @@ def tape_eval_py(tape: Tape, t, x, u, p) -> list[float]:
     return out
 
 
-def compiled_mode(source: str, *, n: int, u, p, guard_affine, signals):
+def compiled_mode(source: str, *, n: int, u, p, guard_affine, signals, balance=()):
     """A mode's tapes for the compiled segments (:class:`solvers.nonlinear.CompiledMode`).
 
     Parameters
@@ -298,6 +301,9 @@ def compiled_mode(source: str, *, n: int, u, p, guard_affine, signals):
     signals : sequence of (str, int)
         The statistics' signals: ``("x", i)`` a full-state entry, ``("obs", j)`` an
         observed output.
+    balance : sequence of float
+        Per energy integral, +1 (energy supplied) or -1 (dissipated): with the stored
+        energy's tape, each step's own ledger is checked.
 
     Raises
     ------
@@ -307,7 +313,8 @@ def compiled_mode(source: str, *, n: int, u, p, guard_affine, signals):
     from solvers.nonlinear import CompiledMode
 
     nu, np_ = len(u), len(p)
-    names = ["rhs", "jac"] + [f"guard{k}" for k, aff in enumerate(guard_affine) if not aff]
+    names = ["rhs", "jac", "energy"] + [f"guard{k}" for k, aff in enumerate(guard_affine)
+                                          if not aff]
     want_obs = any(kind == "obs" for kind, _ in signals)
     if want_obs:
         names.append("observed")
@@ -322,7 +329,7 @@ def compiled_mode(source: str, *, n: int, u, p, guard_affine, signals):
     R = np.zeros(max(tp.n_regs for tp in tapes))
     R[1 + n:1 + n + nu] = np.asarray(u, float)
     R[1 + n + nu:1 + n + nu + np_] = np.asarray(p, float)
-    gt, k = [], 2
+    gt, k = [], 3
     for aff in guard_affine:
         gt.append(-1 if aff else k)
         k += 0 if aff else 1
@@ -332,4 +339,6 @@ def compiled_mode(source: str, *, n: int, u, p, guard_affine, signals):
         obs_tape=len(tapes) - 1 if want_obs else -1,
         obs_size=tapes[-1].n_out if want_obs else 0,
         sig_src=np.array([0 if kind == "x" else 1 for kind, _ in signals], dtype=np.int64),
-        sig_idx=np.array([i for _, i in signals], dtype=np.int64))
+        sig_idx=np.array([i for _, i in signals], dtype=np.int64),
+        n=n, N=tapes[0].n_out, energy_tape=2,
+        balance=np.asarray(balance, dtype=float).reshape(-1))

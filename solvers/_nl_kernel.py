@@ -41,7 +41,7 @@ _SQRT, _SIN, _COS, _TAN, _EXP, _LOG, _ABS, _POWI, _OUT = 7, 8, 9, 10, 11, 12, 13
 _ASIN, _ACOS, _ATAN, _SINH, _COSH, _TANH, _ATAN2, _COPY = 16, 17, 18, 19, 20, 21, 22, 23
 
 # segment results
-SEG_END, SEG_CROSS, SEG_NONFINITE, SEG_STEPS, SEG_SMALL = 0, 1, 2, 3, 4
+SEG_END, SEG_CROSS, SEG_NONFINITE, SEG_STEPS, SEG_SMALL, SEG_VIOLATED = 0, 1, 2, 3, 4, 5
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 5.0
 EPS = 2.220446049250313e-16
 
@@ -61,7 +61,7 @@ _XC = np.concatenate(([0.0], _XM, [1.0]))
 CLOSED10 = np.linalg.solve(np.vander(_XC, 10, increasing=True).T, 1.0 / np.arange(1, 11))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tape_run(code, consts, start, stop, R, out):
     """Run rows ``start:stop`` of a tape set on registers ``R`` into ``out``."""
     for k in range(start, stop):
@@ -124,7 +124,7 @@ def tape_run(code, consts, start, stop, R, out):
             R[d] = R[a]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _eval(T, which, R, t, y, n, out):
     """Tape ``which`` of the set ``T = (code, consts, starts)`` at ``(t, y[:n])``."""
     code, consts, starts = T
@@ -134,7 +134,13 @@ def _eval(T, which, R, t, y, n, out):
     tape_run(code, consts, starts[which], starts[which + 1], R, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def rhs_eval(code, consts, starts, R, t, y, n, out):
+    """Tape 0 (the right-hand side) at ``(t, y)`` into ``out``, callable from Python."""
+    _eval((code, consts, starts), 0, R, t, y, n, out)
+
+
+@njit(cache=True, error_model="numpy")
 def _phisum(A, w1, w3, out):
     """``out = phi1(A) w1 + phi3(A) w3``, from one exponential of size ``n + 3``:
     the last column of the top-right block of ``exp([[A, W], [0, K]])``, ``W = [w3, 0,
@@ -154,7 +160,7 @@ def _phisum(A, w1, w3, out):
         out[i] = E[i, n + 2]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _dense_x(t, y, f0, Jf, D, n, h, tau, out, A, w1, w3, v):
     """The dynamic state at ``t + tau`` on the step's continuous extension:
     ``x0 + tau phi1(tau J) f0 + 2 tau (tau/h)^2 phi3(tau J) D``."""
@@ -173,7 +179,7 @@ def _dense_x(t, y, f0, Jf, D, n, h, tau, out, A, w1, w3, v):
         out[i] = y[i] + v[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _step(T, R, t, y, f0, Jf, h, n, N, y1, err, tmp, D, XN, GN, W):
     """One step of length ``h`` from ``(t, y)``; ``f0``, ``Jf`` (N x N) at ``y``.
 
@@ -184,8 +190,8 @@ def _step(T, R, t, y, f0, Jf, h, n, N, y1, err, tmp, D, XN, GN, W):
     at the nodes and, in the last row, at the step's end; ``err`` the error estimate: for
     the energies the larger difference from the 4-point open rule and from the closed
     10-point rule on the start, the nodes and the end (a transient faster than the nodes,
-    which both open rules miss, shows there and shortens the step). Returns False when a value is not
-    finite."""
+    which both open rules miss, shows there and shortens the step). Returns False when a
+    value is not finite."""
     A, w1, w3, v = W
     M = XN.shape[0] - 1
     for i in range(n):
@@ -254,13 +260,13 @@ def _step(T, R, t, y, f0, Jf, h, n, N, y1, err, tmp, D, XN, GN, W):
     return True
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _node(q, h, M):
     """Time of node ``q`` from the step's start (``q = M``: its end)."""
     return (q + 0.5) * h / M if q < M else h
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _guard(G, j, T, R, t, y, n, tmp):
     """``direction * g_j`` at ``(t, y)``."""
     gkind, gtape, gdir, gc, gd = G[0], G[1], G[2], G[3], G[4]
@@ -274,8 +280,10 @@ def _guard(G, j, T, R, t, y, n, tmp):
     return gdir[j] * s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _guard_tol(G, j, y, n, xnoise, rel, atol):
+    """Noise of guard ``j`` at ``y`` (``solvers.selection.guard_noise``; ``atol`` for a
+    guard that is not affine)."""
     gkind, gc, gd = G[0], G[3], G[4]
     if gkind[j] != 0:
         return atol
@@ -287,7 +295,7 @@ def _guard_tol(G, j, y, n, xnoise, rel, atol):
     return rel * a + b
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _err_norm(err, y, y1, n, N, rtol, atol):
     """RMS of the error over its tolerances: ``atol + rtol |x|`` for the dynamic states;
     for the energy integrals ``rtol`` times the largest of them (the ledger must close
@@ -308,7 +316,7 @@ def _err_norm(err, y, y1, n, N, rtol, atol):
     return math.sqrt(s / N)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _observe(T, R, t, yv, n, obs_tape, src, idx, vals, tmp_obs):
     if obs_tape >= 0:
         _eval(T, obs_tape, R, t, yv, n, tmp_obs)
@@ -316,17 +324,22 @@ def _observe(T, R, t, yv, n, obs_tape, src, idx, vals, tmp_obs):
         vals[k] = yv[idx[k]] if src[k] == 0 else tmp_obs[idx[k]]
 
 
-@njit(cache=True)
-def segment(T, R, G, theta, tie, xnoise, S, Q, y, F, Icnt, tmp_obs):
+@njit(cache=True, error_model="numpy")
+def segment(T, R, G, theta, tie, xnoise, S, Q, y, F, Icnt, tmp_obs, fend, B):
     """Integrate one mode from ``F[0]`` toward ``F[1]``, stopping at the first guard
     crossing.
 
     ``T``: tape set (rhs is tape 0, the Jacobian tape 1); ``R``: registers (inputs and
     parameters filled); ``G``: guards (kind, tape, direction, c, d); ``theta``/``tie``:
-    their thresholds and ties at the start (see ``solvers.stiff._first_crossing``);
+    their thresholds and ties at the start (see ``solvers.stiff._first_crossing``),
+    evaluated here when ``F[8] == 1`` (then a guard violated at the start returns
+    SEG_VIOLATED, ``Icnt[3]`` the guard);
     ``S = (obs_tape, src, idx)``: the statistics' signals; ``Q = (integral, integral_sq,
     error, vmin, vmax, tmin, tmax, inwin)``; ``y`` (in/out): the full state; ``F``:
-    ``[t, t_end, h, rtol, atol, max_step, rel_guard, dt_res]`` (``t`` and ``h`` in/out);
+    ``[t, t_end, h, rtol, atol, max_step, rel_guard, dt_res, init, guard_atol]`` (``t``
+    and ``h`` in/out); ``fend`` (out): the rate at the final state; ``B = (energy_tape, balance)``:
+    the stored energy's tape (or -1) and the signs of the integrals in the ledger, whose
+    per-step residual joins the error estimate;
     ``Icnt``: ``[nsteps, nfev, njev, fired guard, refinements]`` (in/out); ``tmp_obs``:
     room for the observed tape's outputs.
 
@@ -337,6 +350,7 @@ def segment(T, R, G, theta, tie, xnoise, S, Q, y, F, Icnt, tmp_obs):
     integral, integral_sq, qerr, vmin, vmax, tmin, tmax, inwin = Q
     t, t_end, h = F[0], F[1], F[2]
     rtol, atol, max_step, rel, dt_res = F[3], F[4], F[5], F[6], F[7]
+    gatol = F[9]                        # the absolute tolerance of non-affine guards
     N = y.shape[0]
     n = xnoise.shape[0]
     ng = theta.shape[0]
@@ -353,14 +367,42 @@ def segment(T, R, G, theta, tie, xnoise, S, Q, y, F, Icnt, tmp_obs):
     W = (np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n))
     yd = np.empty(N)
     vals = np.empty(max(k_sig, 1))
+    VV = np.empty((M + 2, max(k_sig, 1)))
+    TP = np.empty(M + 2)                # the statistics' points, as fractions of the step
+    TP[0] = 0.0
+    TP[M + 1] = 1.0
+    for q in range(M):
+        TP[q + 1] = (q + 0.5) / M
     gv = np.empty((max(ng, 1), M + 2))
     tl = np.empty((max(ng, 1), M + 2))
     _eval(T, 0, R, t, y, n, f0)
     Icnt[1] += 1
+    for i in range(N):
+        fend[i] = f0[i]
+    if F[8] == 1.0:
+        gkind, gc, gdir = G[0], G[3], G[2]
+        for j in range(ng):
+            s0 = _guard(G, j, T, R, t, y, n, tmp)
+            tol0 = _guard_tol(G, j, y, n, xnoise, rel, gatol)
+            if gkind[j] == 0:
+                sd = 0.0
+                for i in range(n):
+                    sd += gc[j, i] * f0[i]
+                tol0 += abs(sd) * dt_res
+            if s0 > tol0:
+                Icnt[3] = j
+                return SEG_VIOLATED
+            theta[j] = max(s0, 0.0)
+            tie[j] = s0 >= -tol0
     if h <= 0.0:
         h = min(max_step, t_end - t)
     en = 1.0
+    e_tape, bsign = B
     while t < t_end:
+        H0 = 0.0
+        if e_tape >= 0:
+            _eval(T, e_tape, R, t, y, n, tmp)
+            H0 = tmp[0]
         _eval(T, 1, R, t, y, n, tmp)
         Icnt[2] += 1
         for i in range(N):
@@ -376,6 +418,18 @@ def segment(T, R, G, theta, tie, xnoise, S, Q, y, F, Icnt, tmp_obs):
             ok = _step(T, R, t, y, f0, J2, h, n, N, y1, err, tmp, D, XN, GN, W)
             Icnt[1] += 1 + M
             en = _err_norm(err, y, y1, n, N, rtol, atol) if ok else math.inf
+            if ok and e_tape >= 0:
+                _eval(T, e_tape, R, t + h, y1, n, tmp)
+                dH = tmp[0] - H0
+                rho = dH
+                moved = abs(dH)
+                ulps = abs(H0) + abs(tmp[0])        # the round-off of the differences
+                for r in range(n, N):
+                    rho -= bsign[r - n] * (y1[r] - y[r])
+                    moved += abs(y1[r] - y[r])
+                    ulps += abs(y1[r]) + abs(y[r])
+                e = rho / (rtol * moved + 1e-3 * atol + 16.0 * EPS * ulps)
+                en = math.sqrt((en * en * N + e * e) / (N + 1))
             if en <= 1.0:
                 break
             fac = MIN_FACTOR if not ok else max(MIN_FACTOR, SAFETY * en ** (-1.0 / 3.0))
@@ -390,10 +444,10 @@ def segment(T, R, G, theta, tie, xnoise, S, Q, y, F, Icnt, tmp_obs):
         t_fire = t_new
         for j in range(ng):
             gv[j, 0] = _guard(G, j, T, R, t, y, n, tmp)
-            tl[j, 0] = _guard_tol(G, j, y, n, xnoise, rel, atol)
+            tl[j, 0] = _guard_tol(G, j, y, n, xnoise, rel, gatol)
             for q in range(M + 1):
                 gv[j, q + 1] = _guard(G, j, T, R, t + _node(q, h, M), XN[q], n, tmp)
-                tl[j, q + 1] = _guard_tol(G, j, XN[q], n, xnoise, rel, atol)
+                tl[j, q + 1] = _guard_tol(G, j, XN[q], n, xnoise, rel, gatol)
             for q in range(1, M + 2):
                 thr = theta[j] + max(tl[j, q - 1], tl[j, q])
                 if gv[j, q] > thr:
@@ -426,25 +480,37 @@ def segment(T, R, G, theta, tie, xnoise, S, Q, y, F, Icnt, tmp_obs):
         # window statistics over [t, t_new], on the nodes
         hh = t_new - t
         if inwin[0] == 1 and k_sig > 0 and hh > 0.0:
-            for q in range(-1, M + 1):
-                tq = 0.0 if q < 0 else _node(q, hh, M)
-                _observe(T, R, t + tq, y if q < 0 else XN[q], n, obs_tape, src, idx, vals,
-                         tmp_obs)
+            for q in range(M + 2):              # the start, the midpoints, the end
+                _observe(T, R, t + TP[q] * hh, y if q == 0 else XN[q - 1], n, obs_tape, src,
+                         idx, vals, tmp_obs)
                 for k in range(k_sig):
-                    v = vals[k]
-                    if 0 <= q < M:
-                        integral[k] += hh * OPEN8[q] * v
-                        integral_sq[k] += hh * OPEN8[q] * v * v
-                        qerr[k] += hh * (OPEN8[q] - OPEN4[q]) * v
-                    if v < vmin[k]:
-                        vmin[k] = v
-                        tmin[k] = t + tq
-                    if v > vmax[k]:
-                        vmax[k] = v
-                        tmax[k] = t + tq
+                    VV[q, k] = vals[k]
+            for k in range(k_sig):
+                for q in range(1, M + 1):
+                    v = VV[q, k]
+                    integral[k] += hh * OPEN8[q - 1] * v
+                    integral_sq[k] += hh * OPEN8[q - 1] * v * v
+                    qerr[k] += hh * (OPEN8[q - 1] - OPEN4[q - 1]) * v
+            for k in range(k_sig):
+                for sgn in (1.0, -1.0):         # the maximum, then the minimum
+                    best, qb = -math.inf, 0
+                    for q in range(M + 2):
+                        if sgn * VV[q, k] > best:
+                            best, qb = sgn * VV[q, k], q
+                    tb = TP[qb] * hh
+                    if 0 < qb < M + 1 and best > (sgn * vmax[k] if sgn > 0 else -vmin[k]):
+                        tb, best = _extreme(T, R, t, y, f0, J2, D, n, hh, k, sgn, qb, VV, obs_tape,
+                                            src, idx, vals, tmp_obs, yd, W, Icnt)
+                    if sgn > 0 and best > vmax[k]:
+                        vmax[k] = best
+                        tmax[k] = t + tb
+                    if sgn < 0 and -best < vmin[k]:
+                        vmin[k] = -best
+                        tmin[k] = t + tb
         for i in range(N):
             y[i] = y1[i]
             f0[i] = GN[M, i]
+            fend[i] = f0[i]
         for i in range(n):
             if not (y[i] - y[i] == 0.0):
                 F[0] = t_new
@@ -461,7 +527,46 @@ def segment(T, R, G, theta, tie, xnoise, S, Q, y, F, Icnt, tmp_obs):
     return SEG_END
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _extreme(T, R, t, y, f0, J2, D, n, h, k, sgn, qb, VV, obs_tape, src, idx, vals, tmp_obs,
+             yd, W, Icnt):
+    """The extreme of signal ``k`` (``sgn``: +1 maximum, -1 minimum) near the statistics'
+    point ``qb`` of the step, by successive parabolic interpolation on the continuous
+    extension, never below the best point value. Returns ``(tau, sgn * value)``."""
+    A, w1, w3, v = W
+    M = VV.shape[0] - 2
+    ta = 0.0 if qb == 1 else (qb - 1.5) * h / M
+    tc = h if qb == M else (qb + 0.5) * h / M
+    tb = (qb - 0.5) * h / M
+    fa, fb, fc = sgn * VV[qb - 1, k], sgn * VV[qb, k], sgn * VV[qb + 1, k]
+    for _ in range(12):
+        den = (tb - ta) * (fb - fc) - (tb - tc) * (fb - fa)
+        if den == 0.0:
+            break
+        tp = tb - 0.5 * ((tb - ta) ** 2 * (fb - fc) - (tb - tc) ** 2 * (fb - fa)) / den
+        if not (ta < tp < tc) or tp == tb:
+            break
+        _dense_x(t, y, f0, J2, D, n, h, tp, yd, A, w1, w3, v)
+        _observe(T, R, t + tp, yd, n, obs_tape, src, idx, vals, tmp_obs)
+        Icnt[4] += 1
+        fp = sgn * vals[k]
+        step = abs(tp - tb)
+        if fp > fb:                      # the new best: keep it bracketed
+            if tp < tb:
+                tc, fc = tb, fb
+            else:
+                ta, fa = tb, fb
+            tb, fb = tp, fp
+        elif tp < tb:
+            ta, fa = tp, fp
+        else:
+            tc, fc = tp, fp
+        if step <= 1e-9 * h:
+            break
+    return tb, fb
+
+
+@njit(cache=True, error_model="numpy")
 def _refine(G, j, T, R, t, y, f0, J2, D, n, h, lo, hi, glo, ghi, level, tmp, yd, W, Icnt):
     """The time (from ``t``) in ``[lo, hi]`` where guard ``j`` reaches ``level``, by the
     Illinois method on the step's continuous extension, to a few ulps of ``t``."""

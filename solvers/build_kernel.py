@@ -1,9 +1,10 @@
-"""Prebuild the exact engine's ahead-of-time compiled kernel.
+"""Prebuild the exact engine's ahead-of-time compiled kernel, and the nonlinear segments'.
 
 ``python -m solvers.build_kernel`` compiles the kernel for the current
 sources and toolchain (about 20 s) into the kernel cache
 (``$SOLVERS_KERNEL_DIR`` or ``~/.cache/bondgraph-sim/kernels``), or finds it
-there, and prints where and how long it took. Options: ``--dir DIR``,
+there, and prints where and how long it took; then it compiles the stiff engine's
+``EXPRB`` segments (:mod:`solvers.nonlinear`) into numba's cache (about 20 s, once). Options: ``--dir DIR``,
 ``--cpu generic|host``, ``--force`` (rebuild), ``--check`` (exit 1 if it is
 missing, build nothing). Exit status 1 also means the build failed: the
 exact engine then falls back to numba's JIT (see :mod:`solvers._aot`).
@@ -55,6 +56,10 @@ def main(argv=None):
         return 1
     what = "built" if built else "up to date"
     print(f"kernel {what}: {path} ({time.perf_counter() - t0:.1f} s)")
+    t0 = time.perf_counter()
+    from .nonlinear import warm_up
+    warm_up()
+    print(f"nonlinear segments (EXPRB) compiled or loaded: {time.perf_counter() - t0:.1f} s")
     return 0
 
 

@@ -210,10 +210,10 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
         not, exact again from the first event into an affine mode
         (:mod:`solvers.segments`); stiff for more than :data:`EXACT_MAX_STATES`
         dynamic states.
-    method : {"Radau", "BDF", "LSODA", "EXPRB"}
-        Solver of the stiff engine. "EXPRB": compiled exponential Rosenbrock segments
-        (:mod:`solvers.nonlinear`) in the modes that bring tapes (``Mode.compiled``),
-        Radau in the others.
+    method : {"Radau", "BDF", "LSODA", "EXPRB", "auto"}
+        Solver of the stiff engine. "EXPRB" (and "auto", the same): compiled exponential
+        Rosenbrock segments (:mod:`solvers.nonlinear`) in the modes that bring tapes
+        (``Mode.compiled``), Radau in the others.
     rtol, atol : float
         Stiff engine tolerances; ``atol`` is also the absolute tolerance of
         guards without ``c``. Affine guards are judged on a scale-aware noise
@@ -311,6 +311,9 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
         out = run_stiff(system, cache, resets, t0, t1, x0, mask0, sched_t, sched_b, t_eval,
                         method=method, rtol=rtol, atol=atol, window=window,
                         n_signals=n_signals, max_steps=max_steps, **common)
+        t_imp = out.extra.pop("import_seconds", 0.0)   # the EXPRB kernel: loading
+        load_seconds += t_imp
+        t_wall += t_imp
     res = _assemble(out, cache, time.perf_counter() - t_wall, cache.n_switches, window,
                     n_signals)
     return dataclasses.replace(res, load_seconds=load_seconds)

@@ -26,10 +26,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["CompiledMode", "run_segment", "kernel_ready", "SEG_END", "SEG_CROSS",
-           "SEG_NONFINITE", "SEG_SMALL"]
+__all__ = ["CompiledMode", "run_segment", "kernel_ready", "warm_up", "SEG_END", "SEG_CROSS",
+           "SEG_NONFINITE", "SEG_SMALL", "SEG_VIOLATED"]
 
-SEG_END, SEG_CROSS, SEG_NONFINITE, SEG_STEPS, SEG_SMALL = 0, 1, 2, 3, 4   # as _nl_kernel
+SEG_END, SEG_CROSS, SEG_NONFINITE, SEG_STEPS, SEG_SMALL, SEG_VIOLATED = 0, 1, 2, 3, 4, 5
+# (as solvers._nl_kernel)
+
+#: The segments' error control runs at ``TOL_FACTOR * (rtol, atol)``. Its estimate is that
+#: of the embedded second-order solution, and what it lets through in a slow nonlinear
+#: state (a storage slaved to the knee through the linkage) is re-projected, unbooked, at
+#: every mode change: on pwm_swing.yaml over 0.2 s the ledger closed to 1.5e-8 relative at
+#: the user's rtol 1e-9 and to 4e-10 at a thirtieth of it (Radau: 3e-10), for 1.5x the time
+#: (bench/bench_nonlinear.py).
+TOL_FACTOR = 1.0 / 30.0
 
 
 @dataclass
@@ -55,6 +64,14 @@ class CompiledMode:
         Its number of outputs.
     sig_src, sig_idx : ndarray of int64
         Per statistics signal: 0 and a full-state index, or 1 and an observed output.
+    n, N : int
+        Dynamic states and the full state (with the energy integrals).
+    energy_tape : int
+        Tape of the stored energy ``H(x)`` (one output), or -1.
+    balance : ndarray of float
+        Per energy integral, +1 (supplied) or -1 (dissipated). With ``energy_tape``,
+        every step's own ledger ``H(x1) - H(x0) - sum(balance * dE)`` is part of its
+        error estimate, against ``rtol`` times the energy that moved in the step.
     """
 
     code: np.ndarray
@@ -66,6 +83,17 @@ class CompiledMode:
     obs_size: int = 0
     sig_src: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     sig_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    n: int = 0
+    N: int = 0
+    energy_tape: int = -1
+    balance: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def rhs(self, t, x):
+        """The full-state rate at ``(t, x)`` (the compiled tape 0)."""
+        out = np.empty(self.N)
+        kernel_ready().rhs_eval(self.code, self.consts, self.starts, self.registers.copy(),
+                                float(t), np.asarray(x, dtype=float), self.n, out)
+        return out
 
     @classmethod
     def single(cls, code, consts, *, n_regs, n, nu, p, u=()):
@@ -80,17 +108,25 @@ class CompiledMode:
 _KERNEL = []
 
 
-def kernel_ready():
-    """The compiled segment function (numba: compiled on first use, then cached)."""
+def kernel_ready(load=False):
+    """The compiled kernel module (numba: compiled on first use, then cached); with
+    ``load``, its segment function is loaded (or compiled) now, by :func:`warm_up`."""
     if not _KERNEL:
         from . import _nl_kernel
         _KERNEL.append(_nl_kernel)
+        if load:
+            warm_up()
     return _KERNEL[0]
 
 
 def run_segment(cm: CompiledMode, mode, t, x, t_next, h, n, *, theta, tie, xnoise, rtol,
-                atol, max_step, rel, dt_res, quad=None, inside=False, counters=None):
+                atol, max_step, rel, dt_res, quad=None, inside=False, counters=None,
+                init=False, rate=None):
     """Integrate ``mode`` from ``(t, x)`` toward ``t_next`` on the compiled kernel.
+
+    ``theta``/``tie`` (float and bool arrays, one entry per guard): the guards' levels;
+    with ``init`` they are set here from the state at ``t`` (and a guard violated there
+    returns ``SEG_VIOLATED``). ``rate`` (out, optional): the rate at the final state.
 
     Returns ``(status, t_stop, x_stop, guard index or -1, h_next)``; status is one of
     the kernel's ``SEG_*`` codes.
@@ -114,24 +150,72 @@ def run_segment(cm: CompiledMode, mode, t, x, t_next, h, n, *, theta, tie, xnois
     T = (cm.code, cm.consts, cm.starts)
     R = cm.registers.copy()
     y = np.array(x, dtype=float)
-    F = np.array([t, t_next, h, rtol, atol, max_step, rel, dt_res])
+    F = np.array([t, t_next, h, TOL_FACTOR * rtol, TOL_FACTOR * atol, max_step, rel, dt_res,
+                  1.0 if init else 0.0, atol])
     Icnt = np.zeros(5, dtype=np.int64)
     Icnt[3] = -1
     k = 0 if quad is None else quad.k
     if quad is not None and k:
         Q = (quad.integral, quad.integral_sq, quad.error, quad.vmin, quad.vmax, quad.tmin,
              quad.tmax, np.array([1 if inside else 0], dtype=np.int64))
-        S = (int(cm.obs_tape), np.asarray(cm.sig_src, np.int64), np.asarray(cm.sig_idx, np.int64))
+        S = (int(cm.obs_tape), np.asarray(cm.sig_src, np.int64),
+             np.asarray(cm.sig_idx, np.int64))
     else:
         z = np.zeros(0)
         Q = (z, z, z, z, z, z, z, np.zeros(1, dtype=np.int64))
         S = (-1, np.zeros(0, np.int64), np.zeros(0, np.int64))
     tmp_obs = np.empty(max(int(cm.obs_size), 1))
-    status = K.segment(T, R, G, np.asarray(theta, float), np.asarray(tie, np.bool_),
-                       np.asarray(xnoise, float), S, Q, y, F, Icnt, tmp_obs)
+    fend = np.empty(N) if rate is None else rate
+    bal = np.asarray(cm.balance, dtype=float)
+    B = (int(cm.energy_tape) if bal.size == N - n else -1, bal if bal.size else np.zeros(1))
+    try:
+        status = K.segment(T, R, G, theta, tie, np.asarray(xnoise, float), S, Q, y, F, Icnt,
+                           tmp_obs, fend, B)
+    except (OverflowError, ZeroDivisionError, ValueError):    # a math domain error
+        status = SEG_NONFINITE
     if counters is not None:
         counters["nsteps"] += int(Icnt[0])
         counters["nfev"] += int(Icnt[1])
         counters["njev"] += int(Icnt[2])
         counters["nrefine"] = counters.get("nrefine", 0) + int(Icnt[4])
     return int(status), float(F[0]), y, int(Icnt[3]), float(F[2])
+
+
+def warm_up():
+    """Compile the kernel into numba's cache (``python -m solvers.build_kernel`` does it
+    at install; otherwise the first ``EXPRB`` run compiles it, about 20 s), by integrating
+    ``x' = -x`` with a guard ``x - 0.5`` and one signal. Returns the crossing time
+    (``ln 2``).
+
+    Examples
+    --------
+    >>> from solvers.nonlinear import warm_up
+    >>> round(warm_up(), 7)
+    0.6931472
+    """
+    from .hybrid import Guard
+    # rhs: out0 = -x, out1 = x^2 (an energy); jac: [[-1, 0], [2x, 0]]
+    code = np.array([[6, 2, 1, 0], [15, 0, 2, 0], [14, 3, 1, 2], [15, 1, 3, 0],
+                     [0, 4, 0, 0], [0, 5, 1, 0], [3, 6, 5, 1], [0, 7, 2, 0],
+                     [15, 0, 4, 0], [15, 1, 7, 0], [15, 2, 6, 0], [15, 3, 7, 0]],
+                    dtype=np.int64)
+    cm = CompiledMode(code, np.array([-1.0, 2.0, 0.0]), np.array([0, 4, 12]), np.zeros(8),
+                      np.array([-1], dtype=np.int64), sig_src=np.zeros(1, np.int64),
+                      sig_idx=np.zeros(1, np.int64))
+
+    class _Mode:
+        guards = (Guard(0, lambda t, x: x[0] - 0.5, -1, c=np.array([1.0]), d=-0.5),)
+
+    class _Quad:
+        k = 1
+        integral, integral_sq, error = np.zeros(1), np.zeros(1), np.zeros(1)
+        vmin, vmax = np.full(1, np.inf), np.full(1, -np.inf)
+        tmin, tmax = np.full(1, np.nan), np.full(1, np.nan)
+
+    _, t, _, _, _ = run_segment(cm, _Mode, 0.0, np.array([1.0, 0.0]), 2.0, 0.0, 1,
+                                theta=np.zeros(1), tie=np.zeros(1, dtype=np.bool_),
+                                xnoise=np.zeros(1), rtol=1e-10, atol=1e-12, max_step=np.inf,
+                                rel=1e-10, dt_res=1e-15, quad=_Quad, inside=True, init=True)
+    cm.n, cm.N = 1, 2
+    cm.rhs(0.0, np.array([1.0, 0.0]))
+    return t

@@ -51,6 +51,7 @@ def run_auto(system, cache, resets, t0, t1, x0, mask0, t_eval, *, method, rtol, 
     from .exact import run_exact
     m = cache.N - cache.n
     imported = 0.0
+    compiled = 0                  # segments the stiff parts ran on the EXPRB kernel
 
     def affine_ok(mask):
         mode = cache.get(mask)
@@ -102,6 +103,8 @@ def run_auto(system, cache, resets, t0, t1, x0, mask0, t_eval, *, method, rtol, 
                         _te(t_eval, t, t1, first), method=method, rtol=rtol, atol=atol,
                         window=_clip(window, t, t1), n_signals=n_signals, max_steps=max_steps,
                         stop_when=None if gave_up else affine_ok, **common)
+        imported += out.extra.pop("import_seconds", 0.0)    # the EXPRB kernel: loading
+        compiled += out.extra.get("segments_compiled", 0)
         if not out.extra.get("stopped"):
             parts.append((out, t, t1))
             break
@@ -112,6 +115,7 @@ def run_auto(system, cache, resets, t0, t1, x0, mask0, t_eval, *, method, rtol, 
         mask = out.mode_masks[out.extra["mode_final"]]
     out = parts[0][0] if len(parts) == 1 else splice(parts, window, n_signals, cache)
     out.extra["import_seconds"] = imported
+    out.extra["segments_compiled"] = compiled
     return out
 
 

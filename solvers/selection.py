@@ -114,8 +114,17 @@ class InconsistentModeError(RuntimeError):
         self.involved = involved
 
 
-def _guard_terms(mode, g, t, x, n, rel, atol, xnoise, dt):
-    """``(s, tol, ds/dt, tol_d)`` of one guard with ``s = direction * g``."""
+def _rate(mode, t, x):
+    """The mode's full-state rate at ``(t, x)``: compiled when the mode brings tapes."""
+    cm = getattr(mode, "compiled", None)
+    if cm is not None:
+        return cm.rhs(t, x)
+    return np.asarray(mode.rhs(t, x), dtype=float)
+
+
+def _guard_terms(mode, g, t, x, n, rel, atol, xnoise, dt, f=None):
+    """``(s, tol, ds/dt, tol_d)`` of one guard with ``s = direction * g``; ``f``: the
+    mode's rate at ``(t, x)`` if known."""
     d = float(g.direction)
     if g.c is not None:
         c = np.asarray(g.c, dtype=float)
@@ -126,14 +135,14 @@ def _guard_terms(mode, g, t, x, n, rel, atol, xnoise, dt):
             f = A @ xd + b
             tol_d = rel * (np.abs(c) @ (np.abs(A) @ np.abs(xd) + np.abs(b)))
         else:
-            f = np.asarray(mode.rhs(t, x), dtype=float)[:n]
+            f = (_rate(mode, t, x) if f is None else f)[:n]
             tol_d = rel * (np.abs(c) @ np.abs(f))
         sd = d * (c @ f)
         xn = state_noise(xd) if xnoise is None else xnoise
         return s, guard_noise(c, g.d, xd, xn, sd, rel, dt), sd, tol_d
     # general guard: derivative by a central difference along the flow
     s = d * float(g.fun(t, x))
-    f = np.asarray(mode.rhs(t, x), dtype=float)
+    f = _rate(mode, t, x) if f is None else f
     dt = 1e-7 * max(1.0, abs(t))
     gp = float(g.fun(t + dt, x + dt * f))
     gm = float(g.fun(t - dt, x - dt * f))
@@ -150,8 +159,9 @@ def violators(mode, t, x, n, rel=REL_GUARD_TOL, atol=1e-10, xnoise=None, dt=0.0)
     without ``c``.
     """
     mask = 0
+    f = None if mode.affine is not None or not mode.guards else _rate(mode, t, x)
     for g in mode.guards:
-        s, tol, sd, tol_d = _guard_terms(mode, g, t, x, n, rel, atol, xnoise, dt)
+        s, tol, sd, tol_d = _guard_terms(mode, g, t, x, n, rel, atol, xnoise, dt, f)
         if s > tol or (s >= -tol and sd > tol_d):
             mask |= 1 << g.switch
     return mask

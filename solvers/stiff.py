@@ -25,6 +25,7 @@ relative on ``pwm_swing.yaml`` at ``rtol = 1e-9``.
 """
 from __future__ import annotations
 
+import time
 from collections import deque
 
 import numpy as np
@@ -37,9 +38,10 @@ from .selection import (REL_GUARD_TOL, InconsistentModeError, guard_noise, jump_
 
 __all__ = ["run_stiff", "METHODS"]
 
-METHODS = {"Radau": Radau, "BDF": BDF, "LSODA": LSODA, "EXPRB": Radau}
-# "EXPRB": compiled exponential Rosenbrock segments (solvers.nonlinear) for the modes that
-# bring tapes (Mode.compiled), Radau for the others
+METHODS = {"Radau": Radau, "BDF": BDF, "LSODA": LSODA, "EXPRB": Radau, "auto": Radau}
+# "EXPRB" (and "auto", the same): compiled exponential Rosenbrock segments
+# (solvers.nonlinear) for the modes that bring tapes (Mode.compiled), Radau for the others
+COMPILED_METHODS = ("EXPRB", "auto")
 N_CHECK = 8
 EPS = np.finfo(float).eps
 # Gauss-Legendre nodes and weights on [0, 1]: 5 points (degree 9) for the window
@@ -208,7 +210,8 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
     ts, xs, ms = [], [], []
     ev = ([], [], [], [], [])
     rs = ([], [], [], [], [])
-    counters = dict(nfev=0, njev=0, nlu=0, nsteps=0, nsw=0, nloc=0, compiled=0)
+    counters = {"nfev": 0, "njev": 0, "nlu": 0, "nsteps": 0, "nsw": 0, "nloc": 0,
+                "compiled": 0, "import": 0.0}
     ring = deque(maxlen=zeno_events + 1)
     te = None if t_eval is None else np.asarray(t_eval, dtype=float)
     te_pos = 0
@@ -242,6 +245,11 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
         Returns ``(t_stop, x_stop, fired_switch or -1, error message or None)``.
         """
         mode = cache.get(key)
+        nonfinite = (f"the state became non-finite (NaN or infinite) after t={t:.17g}, in "
+                     f"mode {switches_state(system, key)}")
+        if method in COMPILED_METHODS and mode.compiled is not None:
+            return compiled_segment(mode, key, t, x, t_next, xnoise, nonfinite)
+        last_rate[0] = None
         G = _Guards(mode, n, atol, xnoise, dt_res)
         theta = np.empty(len(G.gs))
         tie = np.zeros(len(G.gs), dtype=bool)
@@ -251,10 +259,6 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
                 return t, x, mode.guards[j].switch, None   # violated at start (a reset)
             theta[j] = max(s0, 0.0)
             tie[j] = s0 >= -tol0
-        nonfinite = (f"the state became non-finite (NaN or infinite) after t={t:.17g}, in "
-                     f"mode {switches_state(system, key)}")
-        if method == "EXPRB" and mode.compiled is not None:
-            return compiled_segment(mode, key, t, x, t_next, theta, tie, xnoise, nonfinite)
         kw = {} if mode.jac is None else {"jac": mode.jac}
         try:
             solver = Solver(mode.rhs, t, x, t_next, rtol=rtol, atol=atol, max_step=max_step,
@@ -305,11 +309,21 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
         return out
 
     h_last: dict = {}                 # EXPRB: the last step size in each mode
+    last_rate = [None]                # EXPRB: the rate where the last segment ended
 
-    def compiled_segment(mode, key, t, x, t_next, theta, tie, xnoise, nonfinite):
+    def compiled_segment(mode, key, t, x, t_next, xnoise, nonfinite):
         """:func:`segment` on the compiled kernel, stopping at the requested samples."""
         nonlocal te_pos
-        from .nonlinear import SEG_CROSS, SEG_END, SEG_NONFINITE, run_segment
+        from .nonlinear import (SEG_CROSS, SEG_END, SEG_NONFINITE, SEG_VIOLATED, kernel_ready,
+                                run_segment)
+        if not counters["compiled"]:            # loading the kernel is not solving
+            t_load = time.perf_counter()
+            kernel_ready(load=True)
+            counters["import"] += time.perf_counter() - t_load
+        ng = len(mode.guards)
+        theta, tie = np.zeros(ng), np.zeros(ng, dtype=np.bool_)
+        init = True
+        rate = last_rate[0] = np.empty(cache.N)
         while True:
             if te is not None:
                 while te_pos < te.size and te[te_pos] <= t and te[te_pos] < t_next:
@@ -325,7 +339,11 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
                 mode.compiled, mode, t, x, t_stop, h_last.get(key, t_stop - t), n,
                 theta=theta, tie=tie, xnoise=xnoise, rtol=rtol, atol=atol,
                 max_step=max_step, rel=REL_GUARD_TOL, dt_res=dt_res, quad=quad,
-                inside=inside[0], counters=counters)
+                inside=inside[0], counters=counters, init=init, rate=rate)
+            init = False
+            if code == SEG_VIOLATED:
+                last_rate[0] = None
+                return t, x, mode.guards[j].switch, None   # violated at start (a reset)
             h_last[key] = h
             counters["compiled"] += 1
             np.maximum(xscale, np.abs(x[:n]), out=xscale)
@@ -402,7 +420,9 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
             break                                   # reached t1
         # --- event at t: select, reset, record ---
         np.maximum(xscale, np.abs(x[:n]), out=xscale)
-        xnoise = state_noise(xscale, np.asarray(cache.get(key).rhs(t, x))[:n], dt_res)
+        rate = last_rate[0] if last_rate[0] is not None else cache.get(key).rhs(t, x)
+        last_rate[0] = None
+        xnoise = state_noise(xscale, np.asarray(rate)[:n], dt_res)
         try:
             jn = _jump_noise(xnoise, x, n, rtol, atol)
             new_key = select_mode(cache.get, key, forced, cache.auto_mask, t, x, n,
@@ -456,7 +476,7 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
     N = cache.N
     extra = {"t_final": float(t), "x_final": np.array(x, dtype=float),
              "mode_final": idx(key) if key is not None else -1,
-             "segments_compiled": counters["compiled"]}
+             "segments_compiled": counters["compiled"], "import_seconds": counters["import"]}
     if stopped:
         extra["stopped"] = True
     if window is not None and status == 0:

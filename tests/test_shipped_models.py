@@ -2,9 +2,9 @@
 engine that claims it, and closes its energy balance.
 
 The exact engine claims the models whose modes are all affine; on the others it refuses
-with exit status 2 and says why. The stiff engine on the switched models takes minutes for
-their 1 s (12,800 to 40,000 PWM intervals, a fresh Radau per interval): those runs, and
-``pwm_swing.yaml`` (stiff only), are behind ``--runslow``; ``tests/test_switching.py`` runs
+with exit status 2 and says why. ``pwm_swing.yaml`` runs its whole swing by default (the
+stiff engine's compiled EXPRB segments, about 10 s); the stiff engine forced on the
+switched models (5-15 s each) is behind ``--runslow``; ``tests/test_switching.py`` runs
 ``pwm_swing.yaml`` through the diode threshold where it used to stop.
 """
 import json
@@ -17,10 +17,9 @@ from tests.helpers import run_cli
 MODELS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "models")
 SHIPPED = sorted(n[:-5] for n in os.listdir(MODELS) if n.endswith(".yaml"))
 NONLINEAR = {"knee_full", "pwm_swing"}          # a modulated transformer: not affine
-# the stiff engine on a switched model, 1 s: a fresh Radau per PWM interval (12,800 to
-# 40,000 of them), minutes each
-SLOW = {("pwm_swing", "auto")} | {(m, "stiff") for m in ("boost", "buck", "pwm_braking",
-                                                           "pwm_swing")}
+# the stiff engine forced on a switched model, 1 s: 12,800 to 60,000 PWM intervals, 5-15 s
+# each (pwm_swing's default run is the same engine: it stays in)
+SLOW = {(m, "stiff") for m in ("boost", "buck", "pwm_braking", "pwm_swing")}
 
 CASES = [pytest.param(m, e, marks=pytest.mark.slow if (m, e) in SLOW else ())
          for m in SHIPPED for e in ("auto", "exact", "stiff")]
@@ -42,6 +41,8 @@ def test_every_shipped_model_runs_with_its_defaults(capsys, model, engine):
     energy = summary["energy"]
     scale = max(energy["total_supplied"], abs(energy["total_stored"]),
                 energy["total_dissipated"], 1e-300)
-    tol = 1e-9 if summary["stats"]["engine"] == "exact" else 1e-7
+    exact_or_compiled = summary["stats"]["engine"] == "exact" or \
+        summary["stats"]["segments_compiled"] > 0
+    tol = 1e-9 if exact_or_compiled else 1e-7
     assert abs(energy["residual"]) <= tol * scale, energy
     assert summary["stats"].get("n_resets", 0) == 0 or model not in ("pwm_braking", "pwm_swing")
