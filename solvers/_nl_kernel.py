@@ -336,11 +336,11 @@ def segment(T, R, G, theta, tie, xnoise, S, Q, y, F, Icnt, tmp_obs, fend, B):
     SEG_VIOLATED, ``Icnt[3]`` the guard);
     ``S = (obs_tape, src, idx)``: the statistics' signals; ``Q = (integral, integral_sq,
     error, vmin, vmax, tmin, tmax, inwin)``; ``y`` (in/out): the full state; ``F``:
-    ``[t, t_end, h, rtol, atol, max_step, rel_guard, dt_res, init, guard_atol]`` (``t``
-    and ``h`` in/out); ``fend`` (out): the rate at the final state; ``B = (energy_tape, balance)``:
+    ``[t, t_end, h, rtol, atol, max_step, rel_guard, dt_res, init, guard_atol, h_first]``
+    (``t`` and ``h`` in/out; ``h_first``, out: the first step accepted); ``fend`` (out): the rate at the final state; ``B = (energy_tape, balance)``:
     the stored energy's tape (or -1) and the signs of the integrals in the ledger, whose
     per-step residual joins the error estimate;
-    ``Icnt``: ``[nsteps, nfev, njev, fired guard, refinements]`` (in/out); ``tmp_obs``:
+    ``Icnt``: ``[nsteps, nfev, njev, fired guard, refinements, rejected steps]`` (in/out); ``tmp_obs``:
     room for the observed tape's outputs.
 
     Returns SEG_END, SEG_CROSS (``F[0]`` the crossing, ``Icnt[3]`` the guard),
@@ -398,6 +398,7 @@ def segment(T, R, G, theta, tie, xnoise, S, Q, y, F, Icnt, tmp_obs, fend, B):
         h = min(max_step, t_end - t)
     en = 1.0
     e_tape, bsign = B
+    n_steps0 = Icnt[0]
     while t < t_end:
         H0 = 0.0
         if e_tape >= 0:
@@ -432,6 +433,7 @@ def segment(T, R, G, theta, tie, xnoise, S, Q, y, F, Icnt, tmp_obs, fend, B):
                 en = math.sqrt((en * en * N + e * e) / (N + 1))
             if en <= 1.0:
                 break
+            Icnt[5] += 1
             fac = MIN_FACTOR if not ok else max(MIN_FACTOR, SAFETY * en ** (-1.0 / 3.0))
             h *= fac
             last = False
@@ -439,6 +441,8 @@ def segment(T, R, G, theta, tie, xnoise, S, Q, y, F, Icnt, tmp_obs, fend, B):
                 F[0] = t
                 return SEG_SMALL if ok else SEG_NONFINITE
         t_new = t_end if last else t + h
+        if Icnt[0] == n_steps0:
+            F[10] = h                       # the first accepted step: the next entry's guess
         # guards at the nodes (the step's start and end included)
         fired = -1
         t_fire = t_new
@@ -458,7 +462,8 @@ def segment(T, R, G, theta, tie, xnoise, S, Q, y, F, Icnt, tmp_obs, fend, B):
                         level = thr if (tie[j] or gv[j, q - 1] >= theta[j]) else theta[j]
                         tau = _refine(G, j, T, R, t, y, f0, J2, D, n, h, lo,
                                       _node(q - 1, h, M), gv[j, q - 1] - level,
-                                      gv[j, q] - level, level, tmp, yd, W, Icnt)
+                                      gv[j, q] - level, level, 1e-6 * tl[j, q], tmp, yd, W,
+                                      Icnt)
                     if fired < 0 or t + tau < t_fire:
                         fired = j
                         t_fire = t + tau
@@ -539,12 +544,19 @@ def _extreme(T, R, t, y, f0, J2, D, n, h, k, sgn, qb, VV, obs_tape, src, idx, va
     tc = h if qb == M else (qb + 0.5) * h / M
     tb = (qb - 0.5) * h / M
     fa, fb, fc = sgn * VV[qb - 1, k], sgn * VV[qb, k], sgn * VV[qb + 1, k]
-    for _ in range(12):
+    scale = abs(fa) + abs(fb) + abs(fc)
+    for _ in range(8):
         den = (tb - ta) * (fb - fc) - (tb - tc) * (fb - fa)
         if den == 0.0:
             break
         tp = tb - 0.5 * ((tb - ta) ** 2 * (fb - fc) - (tb - tc) ** 2 * (fb - fa)) / den
         if not (ta < tp < tc) or tp == tb:
+            break
+        # the parabola's own gain over the best value: below round-off, nothing to find
+        gain = (fa * (tp - tb) * (tp - tc) / ((ta - tb) * (ta - tc))
+                + fb * (tp - ta) * (tp - tc) / ((tb - ta) * (tb - tc))
+                + fc * (tp - ta) * (tp - tb) / ((tc - ta) * (tc - tb))) - fb
+        if abs(gain) <= 1e-13 * scale:
             break
         _dense_x(t, y, f0, J2, D, n, h, tp, yd, A, w1, w3, v)
         _observe(T, R, t + tp, yd, n, obs_tape, src, idx, vals, tmp_obs)
@@ -561,15 +573,17 @@ def _extreme(T, R, t, y, f0, J2, D, n, h, k, sgn, qb, VV, obs_tape, src, idx, va
             ta, fa = tp, fp
         else:
             tc, fc = tp, fp
-        if step <= 1e-9 * h:
+        if step <= 1e-9 * h or abs(fp - fb) <= 1e-13 * scale:
             break
     return tb, fb
 
 
 @njit(cache=True, error_model="numpy")
-def _refine(G, j, T, R, t, y, f0, J2, D, n, h, lo, hi, glo, ghi, level, tmp, yd, W, Icnt):
+def _refine(G, j, T, R, t, y, f0, J2, D, n, h, lo, hi, glo, ghi, level, ftol, tmp, yd, W,
+            Icnt):
     """The time (from ``t``) in ``[lo, hi]`` where guard ``j`` reaches ``level``, by the
-    Illinois method on the step's continuous extension, to a few ulps of ``t``."""
+    Illinois method on the step's continuous extension, to a few ulps of ``t`` or until
+    the guard is within ``ftol`` (a millionth of its noise) above the level."""
     if glo >= 0.0:
         return lo
     A, w1, w3, v = W
@@ -592,6 +606,6 @@ def _refine(G, j, T, R, t, y, f0, J2, D, n, h, lo, hi, glo, ghi, level, tmp, yd,
             if side == 1:
                 fb *= 0.5
             side = 1
-        if b - a <= 4.0 * EPS * max(abs(t + b), 1e-300) or fc == 0.0:
+        if b - a <= 4.0 * EPS * max(abs(t + b), 1e-300) or 0.0 <= fb <= ftol:
             break
     return b

@@ -128,8 +128,9 @@ def run_segment(cm: CompiledMode, mode, t, x, t_next, h, n, *, theta, tie, xnois
     with ``init`` they are set here from the state at ``t`` (and a guard violated there
     returns ``SEG_VIOLATED``). ``rate`` (out, optional): the rate at the final state.
 
-    Returns ``(status, t_stop, x_stop, guard index or -1, h_next)``; status is one of
-    the kernel's ``SEG_*`` codes.
+    Returns ``(status, t_stop, x_stop, guard index or -1, (h_next, h_first))``: status
+    is one of the kernel's ``SEG_*`` codes, ``h_next`` the step proposed to go on and
+    ``h_first`` the first step accepted (0 if none).
     """
     K = kernel_ready()
     N = x.size
@@ -151,8 +152,8 @@ def run_segment(cm: CompiledMode, mode, t, x, t_next, h, n, *, theta, tie, xnois
     R = cm.registers.copy()
     y = np.array(x, dtype=float)
     F = np.array([t, t_next, h, TOL_FACTOR * rtol, TOL_FACTOR * atol, max_step, rel, dt_res,
-                  1.0 if init else 0.0, atol])
-    Icnt = np.zeros(5, dtype=np.int64)
+                  1.0 if init else 0.0, atol, 0.0])
+    Icnt = np.zeros(6, dtype=np.int64)
     Icnt[3] = -1
     k = 0 if quad is None else quad.k
     if quad is not None and k:
@@ -178,7 +179,8 @@ def run_segment(cm: CompiledMode, mode, t, x, t_next, h, n, *, theta, tie, xnois
         counters["nfev"] += int(Icnt[1])
         counters["njev"] += int(Icnt[2])
         counters["nrefine"] = counters.get("nrefine", 0) + int(Icnt[4])
-    return int(status), float(F[0]), y, int(Icnt[3]), float(F[2])
+        counters["nreject"] = counters.get("nreject", 0) + int(Icnt[5])
+    return int(status), float(F[0]), y, int(Icnt[3]), (float(F[2]), float(F[10]))
 
 
 def warm_up():

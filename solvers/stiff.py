@@ -25,6 +25,7 @@ relative on ``pwm_swing.yaml`` at ``rtol = 1e-9``.
 """
 from __future__ import annotations
 
+import gc
 import time
 from collections import deque
 
@@ -187,14 +188,29 @@ def _jump_noise(xnoise, x, n, rtol, atol):
 STOP_DELAY = 1e-6       # of the span: how long after entering an accepted mode ``stop_when`` stops
 
 
-def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval, *,
-              method, rtol, atol, max_step, max_events, zeno_events, zeno_window,
-              window=None, n_signals=0, max_steps=None, max_samples=None, progress=None,
-              stop_when=None):
+def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval, **kw):
     """Run the stiff engine (see module docstring); returns an EngineOutput.
 
     ``stop_when(mask)``, if given, ends the run (status 0, ``extra["stopped"]``) right after
-    an event that enters a mode it accepts: the caller goes on with another engine."""
+    an event that enters a mode it accepts: the caller goes on with another engine.
+
+    Python's cyclic garbage collector is paused for the run: the loop makes no cycles, and
+    its collections (triggered by the loop's many small objects, each traversing every
+    object alive, a compiled model's sympy graphs too) took 10 % of a run."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return _run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
+                          **kw)
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval, *,
+               method, rtol, atol, max_step, max_events, zeno_events, zeno_window,
+               window=None, n_signals=0, max_steps=None, max_samples=None, progress=None,
+               stop_when=None):
     if method not in METHODS:
         raise ValueError(f"method must be one of {sorted(METHODS)}")
     Solver = METHODS[method]
@@ -308,7 +324,7 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
             out = (t_next, solver.y.copy(), -1, None)
         return out
 
-    h_last: dict = {}                 # EXPRB: the last step size in each mode
+    h_last: dict = {}                 # EXPRB: the first step accepted in each mode
     last_rate = [None]                # EXPRB: the rate where the last segment ended
 
     def compiled_segment(mode, key, t, x, t_next, xnoise, nonfinite):
@@ -322,7 +338,8 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
             counters["import"] += time.perf_counter() - t_load
         ng = len(mode.guards)
         theta, tie = np.zeros(ng), np.zeros(ng, dtype=np.bool_)
-        init = True
+        init = init_call = True
+        h_go = None
         rate = last_rate[0] = np.empty(cache.N)
         while True:
             if te is not None:
@@ -335,8 +352,9 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
             if max_steps is not None and counters["nsteps"] >= max_steps:
                 return t, x, -1, (f"max_steps={max_steps} reached at t={t:.17g}, in mode "
                                   f"{switches_state(system, key)}")
-            code, t, x, j, h = run_segment(
-                mode.compiled, mode, t, x, t_stop, h_last.get(key, t_stop - t), n,
+            h0 = h_go if h_go is not None else h_last.get(key, t_stop - t)
+            code, t, x, j, (h_go, h_first) = run_segment(
+                mode.compiled, mode, t, x, t_stop, h0, n,
                 theta=theta, tie=tie, xnoise=xnoise, rtol=rtol, atol=atol,
                 max_step=max_step, rel=REL_GUARD_TOL, dt_res=dt_res, quad=quad,
                 inside=inside[0], counters=counters, init=init, rate=rate)
@@ -344,7 +362,9 @@ def run_stiff(system, cache, resets, t0, t1, x0, key0, sched_t, sched_b, t_eval,
             if code == SEG_VIOLATED:
                 last_rate[0] = None
                 return t, x, mode.guards[j].switch, None   # violated at start (a reset)
-            h_last[key] = h
+            if h_first > 0.0 and init_call:
+                h_last[key] = 2.0 * h_first     # how this mode is entered, next time
+            init_call = False
             counters["compiled"] += 1
             np.maximum(xscale, np.abs(x[:n]), out=xscale)
             if code == SEG_NONFINITE:
