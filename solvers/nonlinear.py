@@ -87,6 +87,7 @@ class CompiledMode:
     N: int = 0
     energy_tape: int = -1
     balance: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    prepared: dict = field(default_factory=dict, repr=False, compare=False)
 
     def rhs(self, t, x):
         """The full-state rate at ``(t, x)`` (the compiled tape 0)."""
@@ -119,6 +120,42 @@ def kernel_ready(load=False):
     return _KERNEL[0]
 
 
+_NO_STATS = ((np.zeros(0),) * 7 + (np.zeros(1, dtype=np.int64),),
+             (-1, np.zeros(0, np.int64), np.zeros(0, np.int64)))
+
+
+def _prepared(cm, mode, n, N):
+    """The kernel's per-mode arguments (tapes, registers, guards, ledger, signals), built
+    once per compiled mode."""
+    key = (id(mode), n, N)
+    hit = cm.prepared.get(key)
+    if hit is not None:
+        return hit
+    guards = mode.guards
+    ng = len(guards)
+    gkind = np.array([0 if g.c is not None else 1 for g in guards], dtype=np.int64)
+    gtape = np.asarray(cm.guard_tapes, dtype=np.int64) if ng else np.zeros(0, np.int64)
+    if gtape.size != ng:
+        gtape = np.full(ng, -1, dtype=np.int64)
+    gdir = np.array([float(g.direction) for g in guards])
+    gc = np.zeros((max(ng, 1), n))
+    gd = np.zeros(max(ng, 1))
+    for j, g in enumerate(guards):
+        if g.c is not None:
+            gc[j] = np.asarray(g.c, float)
+            gd[j] = float(g.d)
+    bal = np.asarray(cm.balance, dtype=float)
+    hit = ((cm.code, cm.consts, cm.starts), cm.registers.copy(), (gkind, gtape, gdir, gc, gd),
+           (int(cm.energy_tape) if bal.size == N - n else -1,
+            bal if bal.size else np.zeros(1)),
+           (int(cm.obs_tape), np.asarray(cm.sig_src, np.int64),
+            np.asarray(cm.sig_idx, np.int64)),
+           np.empty(max(int(cm.obs_size), 1)))
+    cm.prepared.clear()                 # one mode object at a time
+    cm.prepared[key] = hit
+    return hit
+
+
 def run_segment(cm: CompiledMode, mode, t, x, t_next, h, n, *, theta, tie, xnoise, rtol,
                 atol, max_step, rel, dt_res, quad=None, inside=False, counters=None,
                 init=False, rate=None):
@@ -134,22 +171,7 @@ def run_segment(cm: CompiledMode, mode, t, x, t_next, h, n, *, theta, tie, xnois
     """
     K = kernel_ready()
     N = x.size
-    guards = mode.guards
-    ng = len(guards)
-    gkind = np.array([0 if g.c is not None else 1 for g in guards], dtype=np.int64)
-    gtape = np.asarray(cm.guard_tapes, dtype=np.int64) if ng else np.zeros(0, np.int64)
-    if gtape.size != ng:
-        gtape = np.full(ng, -1, dtype=np.int64)
-    gdir = np.array([float(g.direction) for g in guards])
-    gc = np.zeros((max(ng, 1), n))
-    gd = np.zeros(max(ng, 1))
-    for j, g in enumerate(guards):
-        if g.c is not None:
-            gc[j] = np.asarray(g.c, float)
-            gd[j] = float(g.d)
-    G = (gkind, gtape, gdir, gc, gd)
-    T = (cm.code, cm.consts, cm.starts)
-    R = cm.registers.copy()
+    T, R, G, B, S_sig, tmp_obs = _prepared(cm, mode, n, N)
     y = np.array(x, dtype=float)
     F = np.array([t, t_next, h, TOL_FACTOR * rtol, TOL_FACTOR * atol, max_step, rel, dt_res,
                   1.0 if init else 0.0, atol, 0.0])
@@ -159,16 +181,10 @@ def run_segment(cm: CompiledMode, mode, t, x, t_next, h, n, *, theta, tie, xnois
     if quad is not None and k:
         Q = (quad.integral, quad.integral_sq, quad.error, quad.vmin, quad.vmax, quad.tmin,
              quad.tmax, np.array([1 if inside else 0], dtype=np.int64))
-        S = (int(cm.obs_tape), np.asarray(cm.sig_src, np.int64),
-             np.asarray(cm.sig_idx, np.int64))
+        S = S_sig
     else:
-        z = np.zeros(0)
-        Q = (z, z, z, z, z, z, z, np.zeros(1, dtype=np.int64))
-        S = (-1, np.zeros(0, np.int64), np.zeros(0, np.int64))
-    tmp_obs = np.empty(max(int(cm.obs_size), 1))
+        Q, S = _NO_STATS
     fend = np.empty(N) if rate is None else rate
-    bal = np.asarray(cm.balance, dtype=float)
-    B = (int(cm.energy_tape) if bal.size == N - n else -1, bal if bal.size else np.zeros(1))
     try:
         status = K.segment(T, R, G, theta, tie, np.asarray(xnoise, float), S, Q, y, F, Icnt,
                            tmp_obs, fend, B)

@@ -150,6 +150,25 @@ def _guard_terms(mode, g, t, x, n, rel, atol, xnoise, dt, f=None):
     return s, atol, sd, 1e-6 * (abs(gp) + abs(gm)) / (2 * dt)
 
 
+def _affine_guards(mode):
+    """The mode's guards stacked ``(C, |C|, d, direction, switch bits)`` when all are affine
+    (None otherwise), kept on the mode object."""
+    tab = getattr(mode, "_bg_affine_guards", False)
+    if tab is False:
+        gs = mode.guards
+        tab = None
+        if gs and all(g.c is not None for g in gs):
+            C = np.array([np.asarray(g.c, dtype=float) for g in gs])
+            tab = (C, np.abs(C), np.array([float(g.d) for g in gs]),
+                   np.array([float(g.direction) for g in gs]),
+                   np.array([1 << g.switch for g in gs], dtype=np.int64))
+        try:
+            object.__setattr__(mode, "_bg_affine_guards", tab)
+        except (AttributeError, TypeError):
+            pass
+    return tab
+
+
 def violators(mode, t, x, n, rel=REL_GUARD_TOL, atol=1e-10, xnoise=None, dt=0.0):
     """Bit mask of the switches whose guards in ``mode`` are violated at ``(t, x)``.
 
@@ -158,6 +177,24 @@ def violators(mode, t, x, n, rel=REL_GUARD_TOL, atol=1e-10, xnoise=None, dt=0.0)
     (:func:`guard_noise`); ``atol`` is the absolute tolerance of guards
     without ``c``.
     """
+    tab = _affine_guards(mode)
+    if tab is not None:                 # every guard affine: all at once
+        C, AC, D, sgn, bits = tab
+        xd = np.asarray(x[:n], dtype=float)
+        ax = np.abs(xd)
+        if mode.affine is not None:
+            A, b = (np.asarray(v, dtype=float) for v in mode.affine)
+            f = A @ xd + b
+            tol_d = rel * (AC @ (np.abs(A) @ ax + np.abs(b)))
+        else:
+            f = _rate(mode, t, x)[:n]
+            tol_d = rel * (AC @ np.abs(f))
+        s = sgn * (C @ xd + D)
+        sd = sgn * (C @ f)
+        xn = state_noise(xd) if xnoise is None else xnoise
+        tol = rel * (AC @ ax + np.abs(D)) + AC @ np.abs(xn) + np.abs(sd) * dt
+        hit = (s > tol) | ((s >= -tol) & (sd > tol_d))
+        return int(np.bitwise_or.reduce(bits[hit])) if hit.any() else 0
     mask = 0
     f = None if mode.affine is not None or not mode.guards else _rate(mode, t, x)
     for g in mode.guards:

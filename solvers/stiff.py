@@ -1,6 +1,11 @@
-"""Stiff engine: scipy's implicit solvers within each mode.
+"""Stiff engine: compiled exponential Rosenbrock segments, or scipy's implicit solvers,
+within each mode.
 
-A fresh ``scipy.integrate`` solver (Radau, BDF or LSODA, with the mode's
+With ``method="EXPRB"`` (or ``"auto"``), a mode that brings tapes (``Mode.compiled``) is
+integrated from each event to the next schedule edge by one call of the compiled kernel
+(:mod:`solvers.nonlinear`): steps, guard crossings, the energy integrals and the window
+statistics, with no Python call. Otherwise, and for the modes without tapes, a fresh
+``scipy.integrate`` solver (Radau, BDF or LSODA, with the mode's
 analytic Jacobian) runs from each event to the next schedule edge. After
 every accepted step the guards are checked on the step's dense output at
 ``N_CHECK`` interior points, so two crossings inside one step are found
