@@ -29,7 +29,7 @@ import numpy as np
 __all__ = ["CompiledMode", "run_segment", "kernel_ready", "warm_up", "SEG_END", "SEG_CROSS",
            "SEG_NONFINITE", "SEG_SMALL", "SEG_VIOLATED"]
 
-SEG_END, SEG_CROSS, SEG_NONFINITE, SEG_STEPS, SEG_SMALL, SEG_VIOLATED = 0, 1, 2, 3, 4, 5
+SEG_END, SEG_CROSS, SEG_NONFINITE, SEG_SMALL, SEG_VIOLATED = 0, 1, 2, 4, 5
 # (as solvers._nl_kernel)
 
 #: The segments' error control runs at ``TOL_FACTOR * (rtol, atol)``. Its estimate is that

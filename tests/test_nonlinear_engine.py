@@ -185,3 +185,13 @@ def test_bg_simulate_method_exprb_from_the_command_line():
     doc = json.loads(proc.stdout)
     assert doc["success"] and doc["stats"]["segments_compiled"] >= 2
     assert doc["final"]["Cap.e"] == pytest.approx(_clamped_level(), rel=1e-8)
+
+
+@pytest.mark.parametrize("method, label", [("auto", "engine stiff (EXPRB segments)"),
+                                           ("Radau", "engine stiff (Radau)")])
+def test_the_text_summary_names_the_integrator_that_ran(method, label):
+    proc = subprocess.run([sys.executable, "-m", "bondgraph", "simulate", CLAMPED,
+                           "--t-end", "0.02", "--solver", "stiff", "--method", method],
+                          capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    assert label in proc.stdout, proc.stdout
