@@ -4,7 +4,7 @@ A mode's ``rhs``, ``jac``, guards and ``observed`` are generated as plain numpy 
 (:mod:`bondgraph.numcode`): assignments of arithmetic on named scalars, then one return of
 a number, a list or a (nested) ``array``. :func:`tape_of` turns such a function into a
 tape: rows ``(op, dst, a, b)`` over a register file, plus a table of constants. The
-solvers run it with a compiled interpreter (:mod:`solvers._nl_tape`), so a compiled engine
+solvers run it with a compiled interpreter (:mod:`solvers._nl_kernel`), so a compiled engine
 evaluates any model's equations without calling Python and without compiling code per
 model.
 
@@ -42,7 +42,7 @@ import numpy as np
 
 __all__ = ["Tape", "TapeError", "tape_of", "tape_eval_py", "OPS", "FUNCTIONS"]
 
-# op codes (solvers._nl_tape interprets them; keep the two in step)
+# op codes (solvers._nl_kernel interprets them; keep the two in step)
 OPS = {"const": 0, "add": 1, "sub": 2, "mul": 3, "div": 4, "pow": 5, "neg": 6,
        "sqrt": 7, "sin": 8, "cos": 9, "tan": 10, "exp": 11, "log": 12, "abs": 13,
        "powi": 14, "out": 15, "asin": 16, "acos": 17, "atan": 18, "sinh": 19,

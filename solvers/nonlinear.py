@@ -3,15 +3,17 @@
 A mode that brings :class:`CompiledMode` tapes (plain arrays: straight-line programs of
 its right-hand side, Jacobian, guards and signals) is integrated between events by one
 call of :func:`solvers._nl_kernel.segment`: exponential Rosenbrock steps (``exprb32``)
-with error control over the state and the energy integrals, guard checks at eight points
-of every step, crossings refined on re-taken steps, and the window statistics by
-Gauss-Legendre quadrature, without a Python call. The event loop, mode selection and
-resets stay those of :func:`solvers.stiff.run_stiff`. A mode without tapes is
-integrated by Radau there.
+with error control over the state, the energy integrals and each step's own ledger,
+guard checks at the midpoints of eight parts of every step (on its continuous
+extension), crossings refined there, and the window statistics by quadrature on the same
+points, without a Python call. The event loop, mode selection and resets stay those of
+:func:`solvers.stiff.run_stiff`. A mode without tapes is integrated by Radau there.
+:func:`warm_up` runs a whole example.
 
 Examples
 --------
-A linear decay with a diode-like guard, through the plain data a mode carries:
+The plain data a mode carries: one tape, ``out0 = -(p0 * x0)``, and its registers
+``[t, x0, p0, ...]``:
 
 >>> import numpy as np
 >>> from solvers.nonlinear import CompiledMode
