@@ -135,7 +135,8 @@ class _Run:
                 quadratic=None if mf.quadratic is None else mf.quadratic(u0, p),
                 forms=self._forms(mf) if affine is not None else None,
                 observe=lambda t, X, mf=mf: self.evaluate(mf, t, X, self.stat_names),
-                compiled=self._compiled(key, mf) if self.want_compiled else None)
+                tapes=(lambda key=key, mf=mf: self._compiled(key, mf)) if self.want_compiled
+                else None)
 
         def reset(old, new, t, x):
             mf = rt.mode(new)

@@ -97,9 +97,11 @@ class Mode:
     observe : callable or None
         ``observe(t, X) -> (k, len(t))``: the signals at states ``X`` (columns of the
         full state): window statistics on the stiff engine.
-    compiled : solvers.nonlinear.CompiledMode or None
-        Tapes of the mode's equations: the stiff engine's ``method="EXPRB"`` integrates
-        it in compiled code (otherwise by Radau).
+    tapes : callable or None
+        ``tapes() -> solvers.nonlinear.CompiledMode or None``: the mode's equations as
+        tapes, built on first use (the exact engine never asks). The stiff engine's
+        ``method="EXPRB"`` integrates a mode that has them in compiled code, the others
+        by Radau. Read them through :attr:`compiled`.
     """
 
     key: tuple
@@ -110,7 +112,12 @@ class Mode:
     quadratic: tuple | None = None
     forms: np.ndarray | None = None
     observe: Callable | None = None
-    compiled: object | None = None
+    tapes: Callable[[], object] | None = None
+
+    @property
+    def compiled(self):
+        """The mode's tapes (a ``CompiledMode``), or None."""
+        return None if self.tapes is None else self.tapes()
 
 
 @dataclass
