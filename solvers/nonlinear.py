@@ -28,8 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["CompiledMode", "run_segment", "kernel_ready", "warm_up", "SEG_END", "SEG_CROSS",
-           "SEG_NONFINITE", "SEG_SMALL", "SEG_VIOLATED"]
+__all__ = ["CompiledMode", "run_segment", "kernel_ready", "kernel_loaded", "warm_up",
+           "SEG_END", "SEG_CROSS", "SEG_NONFINITE", "SEG_SMALL", "SEG_VIOLATED"]
 
 SEG_END, SEG_CROSS, SEG_NONFINITE, SEG_SMALL, SEG_VIOLATED = 0, 1, 2, 4, 5
 # (as solvers._nl_kernel)
@@ -109,17 +109,24 @@ class CompiledMode:
 
 
 _KERNEL = []
+_WARM = []
 
 
 def kernel_ready(load=False):
     """The compiled kernel module (numba: compiled on first use, then cached); with
-    ``load``, its segment function is loaded (or compiled) now, by :func:`warm_up`."""
+    ``load``, its functions are loaded (or compiled) now, by :func:`warm_up`."""
     if not _KERNEL:
         from . import _nl_kernel
         _KERNEL.append(_nl_kernel)
-        if load:
-            warm_up()
+    if load and not _WARM:
+        _WARM.append(True)
+        warm_up()
     return _KERNEL[0]
+
+
+def kernel_loaded() -> bool:
+    """True once ``kernel_ready(load=True)`` has loaded the compiled kernel."""
+    return bool(_WARM)
 
 
 _NO_STATS = ((np.zeros(0),) * 7 + (np.zeros(1, dtype=np.int64),),

@@ -41,6 +41,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .nonlinear import kernel_loaded
+
 __all__ = ["InconsistentModeError", "violators", "select_mode", "guard_noise",
            "state_noise", "time_resolution", "jump_free"]
 
@@ -115,8 +117,10 @@ class InconsistentModeError(RuntimeError):
 
 
 def _rate(mode, t, x):
-    """The mode's full-state rate at ``(t, x)``: compiled when the mode brings tapes."""
-    cm = getattr(mode, "compiled", None)
+    """The mode's full-state rate at ``(t, x)``: compiled when the mode brings tapes and
+    the compiled kernel is loaded (the stiff loop loads it, outside the solve time, before
+    its first compiled segment)."""
+    cm = getattr(mode, "compiled", None) if kernel_loaded() else None
     if cm is not None:
         return cm.rhs(t, x)
     return np.asarray(mode.rhs(t, x), dtype=float)
