@@ -10,7 +10,7 @@ set-up (mode derivation excluded: every mode is compiled before the timing).
 Prints, per size: seconds per simulated second and set-up of each engine, their ratio, and
 the crossover, which ``solvers.hybrid.EXACT_MAX_STATES`` (``engine="auto"``) follows.
 
-Usage: ``python bench/bench_ladder.py [--sizes 2,4,8,12,16,20,24] [--f 10000]``
+Usage: ``python bench/bench_ladder.py [--sizes 2,4,8,12,16,20,24] [--f 10000] [--periods 120]``
 """
 from __future__ import annotations
 
@@ -65,7 +65,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", default="1,2,3,4,6,8,10,12,16")
     ap.add_argument("--f", type=float, default=1e4, help="PWM frequency (Hz)")
-    ap.add_argument("--periods", type=int, default=40, help="the longer span, in periods")
+    ap.add_argument("--periods", type=int, default=120, help="the longer span, in periods")
     args = ap.parse_args(argv)
     sizes = [int(s) for s in args.sizes.split(",")]
     T = 1.0 / args.f
@@ -97,9 +97,11 @@ def main(argv=None):
     faster = [n for n, r in rows if r >= 1.0]
     slower = [n for n, r in rows if r < 1.0]
     print()
-    if slower:
-        print(f"the exact engine is faster per simulated second up to {max(faster or [0])} "
+    if slower and faster:
+        print(f"the exact engine is faster per simulated second up to {max(faster)} "
               f"states; the stiff engine from {min(slower)} states")
+    elif slower:
+        print(f"the stiff engine is faster at every size measured (from {min(slower)} states)")
     else:
         print(f"the exact engine is faster at every size measured (up to {max(faster)} states)")
     from solvers.hybrid import EXACT_MAX_STATES

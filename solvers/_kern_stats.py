@@ -33,7 +33,8 @@ from ._kern_layout import (BCAP, I_CA1, I_CA4, I_CBN, I_CBULK, I_CBY, I_CPH, I_F
                            I_FBV, I_FMF, I_FPR, I_FS0, I_FS1, I_FS2, I_FS3, I_FST, I_FTDR,
                            I_FW1, I_FW2, I_FWV, I_FWV2, I_FYBUF, I_FYS, I_GMAX, I_IMI, I_LF,
                            I_LI, I_LST, I_N1, I_NEXPM, I_NW, I_NW4, I_OD2, I_OD4, I_OEIG,
-                           I_OK2, I_OK4, I_OLAM, I_OM, I_ONK2, I_ONK4, I_ONM, I_OOM, I_OTA,
+                           I_ODB, I_OK2, I_OK4, I_OLAM, I_OM, I_OMB, I_ONK2, I_ONK4, I_ONM,
+                           I_ONMB, I_OOM, I_OTA,
                            I_OTAD, I_OTD, I_OTR, I_SM1, I_SM4, I_SMAX, I_SMIN, I_STF, I_STMAX,
                            I_STMIN)
 from ._kern_eig import eig_apply, eig_integral, stiff_eigen
@@ -42,6 +43,7 @@ from ._kern_step import products
 from ._linalg import expm_nb
 
 EPS = 2.220446049250313e-16
+ROOT_TOL = 1e-9          # interior extrema: their time, relative to the stretch searched
 # reductions may be reordered (vectorized); no NaN meets them (the states are checked finite
 # after every step); no "no infinities" flag: a running min may start at +inf
 _FAST = {"nnan", "nsz", "reassoc", "contract", "arcp"}
@@ -280,7 +282,8 @@ def process_buffer(F, I, mi, crow):
                     if da * db < 0.0:
                         for i in range(n1):
                             F[ys + i] = F[Y + i * BCAP + b]
-                        tm = _interior(F, I, mi, ys, 0.0, h, da, db, r, ka)
+                        tm = _interior(F, I, mi, ys, 0.0, h, da, db, r, ka,
+                                       F[V + 2 * BCAP + b] - F[V + b])
                         _point(F, I, mi, ys, tm, I[I_FYBUF])
                         _extreme(F, smin, smax, tmin, tmax, r,
                                  _row_at(F, I, mi, r, ka, False), F[Tb + b] + tm)
@@ -386,11 +389,20 @@ def track_at(F, I, mi, y, t):
 
 @njit(cache=True)
 def _point(F, I, mi, y0, tau, yb):
-    """``F[yb:] = y(tau)`` in mode ``mi`` from ``y0`` and its products at ``FS3``."""
+    """``F[yb:] = y(tau)`` in mode ``mi`` from ``y0`` and its products at ``FS3``; the
+    exponential of the balanced ``M`` when that is smaller (``D exp(Mb tau) D^-1 y0``: a
+    badly scaled state would otherwise leave the Taylor range for the Pade fallback)."""
     n1 = I[I_N1]
     mb = I[I_FMF] + mi * I[I_LF]
     if stiff_eigen(F, I, mi, tau):
         eig_apply(F, I, mi, y0, tau, yb, False)
+    elif F[mb + I[I_ONMB]] < F[mb + I[I_ONM]]:
+        db, v = mb + I[I_ODB], I[I_FS2]
+        for i in range(n1):
+            F[v + i] = F[y0 + i] / F[db + i]
+        expmv(F, mb + I[I_OMB], n1, F[mb + I[I_ONMB]], tau, v, yb, I[I_FS0], I[I_FS1])
+        for i in range(n1):
+            F[yb + i] *= F[db + i]
     else:
         expmv(F, mb + I[I_OM], n1, F[mb + I[I_ONM]], tau, y0, yb, I[I_FS0], I[I_FS1])
     products(F, yb, n1, I[I_FS3])
@@ -408,17 +420,44 @@ def _row_at(F, I, mi, r, ka, rate):
     return rdot(F, base, I[I_FS3], nw)
 
 
+@njit(cache=True, inline="always")
+def _quadratic_root(a, b, da, db, rise):
+    """Root in ``(a, b)`` of ``q``, the quadratic with ``q(a) = da``, ``q(b) = db`` (of
+    opposite signs) and integral ``rise`` over ``[a, b]``; NaN without ``rise``."""
+    h = b - a
+    if not (rise == rise) or h <= 0.0:
+        return math.nan
+    g = 3.0 * (da + db) - 6.0 * rise / h      # q(u) = da + (db - da - g) u + g u^2
+    c1 = db - da - g
+    if g == 0.0:
+        return a - h * da / c1
+    disc = c1 * c1 - 4.0 * g * da
+    if disc < 0.0:
+        return math.nan
+    sq = math.sqrt(disc)
+    q = -0.5 * (c1 + (sq if c1 >= 0.0 else -sq))    # the stable pair of roots
+    u1 = q / g
+    u2 = da / q if q != 0.0 else math.nan
+    u = u1 if 0.0 < u1 < 1.0 else u2
+    return a + h * u
+
+
 @njit(cache=True)
-def _interior(F, I, mi, y0, a, b, da, db, r, ka):
+def _interior(F, I, mi, y0, a, b, da, db, r, ka, rise=math.nan):
     """Root in ``(a, b)`` of the rate of tracked row ``r`` (``da``, ``db`` of opposite
-    signs): Illinois secant with bisection; returns ``tau``."""
+    signs): Illinois secant with bisection; returns ``tau``. The extremum's value is taken
+    at ``tau`` in closed form, so ``tau`` needs only ``ROOT_TOL (b - a)``: the value is then
+    within ``|s''| (ROOT_TOL (b - a))^2 / 2`` of the extremum, below rounding. With
+    ``rise = s(b) - s(a)``, the first point is the root of the quadratic through the end
+    rates that integrates to the rise (else the secant's)."""
     yb = I[I_FYBUF]
     lo, hi, flo, fhi = a, b, da, db
-    tol = 4.0 * EPS * b
+    tol = max(4.0 * EPS * b, ROOT_TOL * (b - a))
     side = 0
-    tau = 0.5 * (a + b)
-    for _ in range(100):
-        tau = (lo * fhi - hi * flo) / (fhi - flo)
+    tau = _quadratic_root(a, b, da, db, rise)
+    for it in range(100):
+        if it > 0 or not (lo < tau < hi):
+            tau = (lo * fhi - hi * flo) / (fhi - flo)
         if not (lo < tau < hi):
             tau = 0.5 * (lo + hi)
         _point(F, I, mi, y0, tau, yb)

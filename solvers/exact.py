@@ -153,6 +153,10 @@ class _Tables:
         row[L.olam] = lam
         # the products' generators, balanced (an exact power-of-two scaling of the state)
         d = balance_scales(M)
+        Mb = M * d[None, :] / d[:, None]
+        row[L.omb:L.omb + n1 * n1] = Mb.ravel()
+        row[L.onmb] = np.abs(Mb).sum(axis=0).max()
+        row[L.odb:L.odb + n1] = d
         d2 = monomial_scales(d, 2)
         K2 = G[:nw, :nw] * d2[None, :] / d2[:, None]
         row[L.ok2:L.ok2 + nw * nw] = K2.ravel()

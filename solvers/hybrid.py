@@ -41,9 +41,11 @@ __all__ = ["Guard", "Mode", "HybridSystem", "simulate_hybrid", "EXACT_MAX_STATES
 
 #: ``engine="auto"`` runs the exact engine up to this many dynamic states and the stiff one
 #: above: the exact engine propagates the quadratic basis of the state, ``(n+1)(n+2)/2``
-#: entries, and its cost per interval overtakes the stiff engine's there
-#: (``bench/bench_ladder.py``: between 24 and 32 states on a PWM R-L-C ladder).
-EXACT_MAX_STATES = 30
+#: entries, and with every signal's statistics its cost per interval overtakes the stiff
+#: engine's (EXPRB segments) there (``bench/bench_ladder.py --periods 120``, a PWM R-L-C
+#: ladder at 10 kHz: the exact engine 1.2x faster at 10 states, the stiff one 1.35x
+#: faster at 12 and 2.5x at 16).
+EXACT_MAX_STATES = 10
 
 
 @dataclass(frozen=True)
