@@ -13,9 +13,11 @@ pwm_schedule
 expm, propagate
     Numba matrix exponential; exact affine step with energy integrals.
 
-``import solvers`` does not import numba (nor scipy.integrate): ``expm`` and
-``propagate`` load it on first access, and the exact engine runs without it
-when its compiled kernel is available.
+``import solvers`` does not import numba (nor scipy.integrate) and touches no file:
+``expm`` and ``propagate`` load numba on first access, and the exact engine runs without
+it when its compiled kernel is available. The first import of one of the package's numba
+modules drops numba's cache files of the package if their sources changed
+(:mod:`solvers._jitcache`).
 
 Examples
 --------
@@ -23,17 +25,13 @@ Examples
 >>> solvers.expm([[0.0, 1.0], [0.0, 0.0]]).tolist()
 [[1.0, 1.0], [0.0, 1.0]]
 """
-from . import _jitcache
-
-_jitcache.refresh()     # before any compiled kernel is loaded from the cache
-
-from .continuous import integrate  # noqa: E402
-from ._common import SampleBudgetError  # noqa: E402
-from .hybrid import Guard, HybridSystem, Mode, simulate_hybrid  # noqa: E402
-from .results import (ContinuousResult, EventLog, EventRecord, HybridResult,  # noqa: E402
-                      ResetLog, ResetRecord)
-from .schedule import pwm_schedule  # noqa: E402
-from .selection import InconsistentModeError  # noqa: E402
+from .continuous import integrate
+from ._common import SampleBudgetError
+from .hybrid import Guard, HybridSystem, Mode, simulate_hybrid
+from .results import (ContinuousResult, EventLog, EventRecord, HybridResult, ResetLog,
+                      ResetRecord)
+from .schedule import pwm_schedule
+from .selection import InconsistentModeError
 
 __all__ = ["simulate_hybrid", "HybridSystem", "Mode", "Guard", "HybridResult", "EventLog",
            "EventRecord", "ResetLog", "ResetRecord", "integrate", "ContinuousResult",

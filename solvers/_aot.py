@@ -301,9 +301,10 @@ def ensure_kernel(directory=None, *, cpu=None, force=False):
     directory.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=".build-", dir=directory))
     try:
-        if sys.stderr is not None and sys.stderr.isatty():
+        if sys.stderr is not None:          # said, never hidden inside a first run
             print(f"solvers: compiling the exact-engine kernel into {directory} (once per "
-                  "kernel version, ~20 s)", file=sys.stderr, flush=True)
+                  "kernel version and machine, about a minute; `python -m "
+                  "solvers.build_kernel` does it ahead)", file=sys.stderr, flush=True)
         built = _build(tmp, key, cpu, digest)
         _seal(built, key)
         # load the file we built (not whatever sits at `path`), then publish it
@@ -350,7 +351,7 @@ def kernel_run():
 
     Examples
     --------
-    >>> run = kernel_run()          # builds the kernel the first time (~20 s)
+    >>> run = kernel_run()          # builds the kernel the first time (about a minute)
     >>> kernel_info()["kind"] in ("aot", "jit")
     True
     """

@@ -2,9 +2,10 @@
 
 numba keys a cached function on its own source file only, but the exact
 engine's ``run`` compiles in code from several modules; after an edit to,
-say, ``_kernel_scan.py`` the cached ``run`` would be stale. At import we
-hash every module the compiled code is built from and, when the hash
-changed, drop this package's numba cache files (``*.nbi``/``*.nbc`` in
+say, ``_kernel_scan.py`` the cached ``run`` would be stale. When the first of the
+package's numba modules is imported (:mod:`solvers._linalg` calls :func:`refresh`;
+``import solvers`` does not), we hash every module the compiled code is built from and,
+when the hash changed, drop this package's numba cache files (``*.nbi``/``*.nbc`` in
 ``solvers/__pycache__``; a custom ``NUMBA_CACHE_DIR`` is left alone).
 The same hash names the ahead-of-time compiled kernel (:mod:`solvers._aot`).
 

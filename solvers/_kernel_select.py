@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from numba import njit
 
+from . import _linalg  # noqa: F401  (drops stale numba caches before any is loaded)
+
 from ._kern_layout import (F_DT, F_REL, I_AUTO, I_FDA, I_FFL, I_FMF, I_FRF, I_FSA, I_FSG,
                            I_GMAX, I_GS, I_IBITS, I_IINFO, I_IMI, I_IRI, I_IVIS, I_LF, I_LI,
                            I_LRI, I_M, I_N, I_N1, I_NMODES, I_NRES, I_OGD, MEMO)

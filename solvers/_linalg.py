@@ -30,6 +30,10 @@ import math
 import numpy as np
 from numba import njit
 
+from . import _jitcache
+
+_jitcache.refresh()      # the package's numba modules all import this one first
+
 __all__ = ["expm", "expm_nb", "expm2_nb", "expm2_inc_nb", "matmul_nb", "matvec_nb", "solve_nb",
            "copy1", "copy2"]
 

@@ -1,7 +1,7 @@
 """Prebuild the exact engine's ahead-of-time compiled kernel, and the nonlinear segments'.
 
 ``python -m solvers.build_kernel`` compiles the kernel for the current
-sources and toolchain (about 20 s) into the kernel cache
+sources and toolchain (40-110 s on a 2-core VM) into the kernel cache
 (``$SOLVERS_KERNEL_DIR`` or ``~/.cache/bondgraph-sim/kernels``), or finds it
 there, and prints where and how long it took; then it compiles the stiff engine's
 ``EXPRB`` segments (:mod:`solvers.nonlinear`) into numba's cache (about 20 s, once). Options: ``--dir DIR``,

@@ -24,6 +24,9 @@ The plain data a mode carries: one tape, ``out0 = -(p0 * x0)``, and its register
 """
 from __future__ import annotations
 
+import glob
+import os
+import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -120,8 +123,20 @@ def kernel_ready(load=False):
         _KERNEL.append(_nl_kernel)
     if load and not _WARM:
         _WARM.append(True)
+        if not _cached() and sys.stderr is not None:   # said, never hidden in a first run
+            print("solvers: compiling the EXPRB segments into numba's cache (once, about "
+                  "20 s; `python -m solvers.build_kernel` does it ahead)", file=sys.stderr,
+                  flush=True)
         warm_up()
     return _KERNEL[0]
+
+
+def _cached() -> bool:
+    """True when numba's cache holds the segment function (or lives elsewhere: unknown)."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return True
+    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "__pycache__")
+    return bool(glob.glob(os.path.join(here, "_nl_kernel.segment-*.nbi")))
 
 
 def kernel_loaded() -> bool:
