@@ -22,7 +22,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 from bondgraph import load, simulate  # noqa: E402
-from solvers import exact  # noqa: E402
+from solvers.exact import engine as exact  # noqa: E402
 
 MODEL = os.path.join(ROOT, "models", "pwm_braking.yaml")
 OVER = {"f_pwm": 25600.0, "duty": 0.5}

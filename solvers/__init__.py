@@ -4,7 +4,7 @@ Public API
 ----------
 simulate_hybrid, HybridSystem, Mode, Guard, HybridResult
     Switched systems: exact piecewise-affine engine (an ahead-of-time
-    compiled kernel, see :mod:`solvers._aot`, or numba's JIT) or stiff
+    compiled kernel, see :mod:`solvers.exact.aot`, or numba's JIT) or stiff
     scipy engine, PWM schedules, guard crossings, consistent mode selection.
 integrate, ContinuousResult
     Plain continuous integration (Radau/BDF/LSODA with analytic Jacobian).

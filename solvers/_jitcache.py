@@ -2,12 +2,12 @@
 
 numba keys a cached function on its own source file only, but the exact
 engine's ``run`` compiles in code from several modules; after an edit to,
-say, ``_kernel_scan.py`` the cached ``run`` would be stale. When the first of the
+say, ``exact/scan.py`` the cached ``run`` would be stale. When the first of the
 package's numba modules is imported (:mod:`solvers._linalg` calls :func:`refresh`;
 ``import solvers`` does not), we hash every module the compiled code is built from and,
 when the hash changed, drop this package's numba cache files (``*.nbi``/``*.nbc`` in
-``solvers/__pycache__``; a custom ``NUMBA_CACHE_DIR`` is left alone).
-The same hash names the ahead-of-time compiled kernel (:mod:`solvers._aot`).
+``solvers/__pycache__`` and ``solvers/exact/__pycache__``; a custom ``NUMBA_CACHE_DIR`` is left alone).
+The same hash names the ahead-of-time compiled kernel (:mod:`solvers.exact.aot`).
 
 Examples
 --------
@@ -22,9 +22,9 @@ import os
 from pathlib import Path
 
 _HERE = Path(__file__).resolve().parent
-_SOURCES = ("_linalg.py", "affine.py", "_kern_layout.py", "_kern_math.py",
-            "_kernel_select.py", "_kern_roots.py", "_kernel_scan.py", "_kern_step.py",
-            "_kern_codes.py", "_kern_eig.py", "_kern_stats.py", "_kernel.py")
+_SOURCES = ("_linalg.py", "affine.py", "exact/layout.py", "exact/kmath.py", "exact/select.py",
+            "exact/roots.py", "exact/scan.py", "exact/step.py", "exact/codes.py", "exact/eig.py",
+            "exact/stats.py", "exact/kernel.py")
 
 
 def sources_digest():
@@ -45,10 +45,11 @@ def refresh():
         digest = sources_digest()
         if stamp.exists() and stamp.read_text() == digest:
             return
-        if cache.is_dir():
-            for pattern in ("*.nbi", "*.nbc"):
-                for f in cache.glob(pattern):
-                    f.unlink(missing_ok=True)
+        for folder in (cache, _HERE / "exact" / "__pycache__"):
+            if folder.is_dir():
+                for pattern in ("*.nbi", "*.nbc"):
+                    for f in folder.glob(pattern):
+                        f.unlink(missing_ok=True)
         cache.mkdir(exist_ok=True)
         stamp.write_text(digest)
     except OSError:

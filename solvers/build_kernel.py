@@ -7,7 +7,7 @@ there, and prints where and how long it took; then it compiles the stiff engine'
 ``EXPRB`` segments (:mod:`solvers.nonlinear`) into numba's cache (about 20 s, once). Options: ``--dir DIR``,
 ``--cpu generic|host``, ``--force`` (rebuild), ``--check`` (exit 1 if it is
 missing, build nothing). Exit status 1 also means the build failed: the
-exact engine then falls back to numba's JIT (see :mod:`solvers._aot`).
+exact engine then falls back to numba's JIT (see :mod:`solvers.exact.aot`).
 
 Examples
 --------
@@ -23,7 +23,7 @@ import argparse
 import sys
 import time
 
-from . import _aot
+from .exact import aot as _aot
 
 
 def main(argv=None):

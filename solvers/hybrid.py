@@ -259,7 +259,7 @@ def simulate_hybrid(system, t_span, x0, key0=None, *, engine="auto", method="Rad
     t_load = time.perf_counter()
     if engine in ("auto", "exact"):
         from .exact import run_exact  # noqa: F401
-        from ._aot import kernel_run
+        from .exact.aot import kernel_run
         kernel_run()
     if engine == "stiff":
         from . import stiff  # noqa: F401

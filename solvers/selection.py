@@ -1,6 +1,6 @@
 """Consistent mode selection after an event (Python version, any guards).
 
-Rules (shared with the compiled version in :mod:`solvers._kernel_select`):
+Rules (shared with the compiled version in :mod:`solvers.exact.select`):
 
 1. Start from the *forced* key: the key before the event with what fired
    flipped (the guard's switch, or the controlled switches a schedule edge

@@ -184,7 +184,7 @@ def test_event_mode_and_step_budgets_stop_the_run_naming_the_option(bg):
 
 
 def test_returning_from_the_kernel_for_progress_changes_nothing(monkeypatch):
-    import solvers.exact as exact
+    import solvers.exact.engine as exact
     spec = load(BRAKING)
     ref = simulate(spec, 0.2, samples="events", window=(0.03, 0.2))
     monkeypatch.setattr(exact, "EVENTS_PER_CALL", 97)

@@ -1,4 +1,4 @@
-"""The exact engine's ahead-of-time compiled kernel (solvers._aot).
+"""The exact engine's ahead-of-time compiled kernel (solvers.exact.aot).
 
 One real AOT build per session at most (~20 s; none if the user cache
 already holds the kernel for the current sources). Failure, corruption and
@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from solvers import _aot, simulate_hybrid
+from solvers import simulate_hybrid
+from solvers.exact import aot as _aot
 
 from .circuits import bouncing_ball, parabola, rl_freewheel
 
@@ -116,7 +117,7 @@ def test_aot_and_jit_kernels_are_bit_identical(kernel_dir, kenv):
     kenv.setenv("SOLVERS_KERNEL", "jit")
     jit = run_cases()
     assert _aot.kernel_info()["kind"] == "jit"
-    from solvers import _kernel
+    from solvers.exact import kernel as _kernel
     assert _aot.kernel_run() is _kernel.run
     for a, j in zip(aot, jit):
         assert a.n_events_located > 0
@@ -132,7 +133,7 @@ def test_exact_run_does_not_import_numba(kernel_dir):
         import json, sys
         import numpy as np
         import solvers
-        from solvers import _aot
+        from solvers.exact import aot as _aot
         from tests.solvers.circuits import rl_freewheel
         system, p = rl_freewheel(E=4.0)
         res = solvers.simulate_hybrid(system, (0.0, 6 * p["T"]), np.zeros(4),

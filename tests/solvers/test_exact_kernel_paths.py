@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from solvers import HybridSystem, simulate_hybrid
-from solvers import _kern_layout as LY
-from solvers._kernel_scan import nsub_for
-from solvers.exact import NSUB_MIN, _Tables
+from solvers.exact import layout as LY
+from solvers.exact.scan import nsub_for
+from solvers.exact.engine import NSUB_MIN, _Tables
 
 from .circuits import affine_mode, lin_guard, parabola, with_imposed_state
 

@@ -4,7 +4,7 @@ import pytest
 import scipy.linalg as sl
 
 from solvers import expm
-from solvers._kern_math import expmv
+from solvers.exact.kmath import expmv
 from solvers.affine import augment
 
 

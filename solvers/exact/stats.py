@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._kern_layout import (BCAP, I_CA1, I_CA4, I_CBN, I_CBULK, I_CBY, I_CPH, I_FBC, I_FBT,
+from .layout import (BCAP, I_CA1, I_CA4, I_CBN, I_CBULK, I_CBY, I_CPH, I_FBC, I_FBT,
                            I_FBV, I_FMF, I_FPR, I_FS0, I_FS1, I_FS2, I_FS3, I_FST, I_FTDR,
                            I_FW1, I_FW2, I_FWV, I_FWV2, I_FYBUF, I_FYS, I_GMAX, I_IMI, I_LF,
                            I_LI, I_LST, I_N1, I_NEXPM, I_NW, I_NW4, I_OD2, I_OD4, I_OEIG,
@@ -37,10 +37,10 @@ from ._kern_layout import (BCAP, I_CA1, I_CA4, I_CBN, I_CBULK, I_CBY, I_CPH, I_F
                            I_ONMB, I_OOM, I_OTA,
                            I_OTAD, I_OTD, I_OTR, I_SM1, I_SM4, I_SMAX, I_SMIN, I_STF, I_STMAX,
                            I_STMIN)
-from ._kern_eig import eig_apply, eig_integral, stiff_eigen
-from ._kern_math import EXPMV_FALLBACK, expmv, expmv_int, rdot
-from ._kern_step import products
-from ._linalg import expm_nb
+from .eig import eig_apply, eig_integral, stiff_eigen
+from .kmath import EXPMV_FALLBACK, expmv, expmv_int, rdot
+from .step import products
+from .._linalg import expm_nb
 
 EPS = 2.220446049250313e-16
 ROOT_TOL = 1e-9          # interior extrema: their time, relative to the stretch searched
@@ -298,7 +298,7 @@ def process_buffer(F, I, mi, crow):
 def _integrate_into(F, I, mi, degree, tau, v, out, sm):
     """``S[sm:] += int_0^tau exp(K s) ds @ F[v:]`` (compensated) for the products of
     ``degree`` (2 or 4) of mode ``mi``: with its balanced generator ``Dw^-1 K Dw`` and scales
-    ``Dw``, or, beyond the Taylor range, in its eigen coordinates (:mod:`solvers._kern_eig`).
+    ``Dw``, or, beyond the Taylor range, in its eigen coordinates (:mod:`solvers.exact.eig`).
     ``v`` is overwritten."""
     mb = I[I_FMF] + mi * I[I_LF]
     if degree == 2:

@@ -1,11 +1,11 @@
 """Return codes and event kinds of the exact engine's kernel, numba-free.
 
-:mod:`solvers._kernel` compiles these in (re-exported there);
+:mod:`solvers.exact.kernel` compiles these in (re-exported there);
 :mod:`solvers.exact` reads them without importing numba.
 
 Examples
 --------
->>> from solvers import _kern_codes as K
+>>> from solvers.exact import codes as K
 >>> K.DONE, K.NEED_MODE, K.ZENO
 (0, 1, -1)
 """

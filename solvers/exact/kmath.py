@@ -1,6 +1,6 @@
 """Allocation-free vector kernels on matrices stored inside one flat array (numba).
 
-All operands live in the float array ``F`` of :mod:`solvers._kern_layout`
+All operands live in the float array ``F`` of :mod:`solvers.exact.layout`
 and are addressed by offsets (matrices row-major), so these leaves never
 create array views: numba then needs no reference counting inside the loop.
 
@@ -14,7 +14,7 @@ to the Pade exponential (``expm2_inc_nb``, increment form).
 Examples
 --------
 >>> import numpy as np
->>> from solvers._kern_math import expmv
+>>> from solvers.exact.kmath import expmv
 >>> F = np.zeros(16)
 >>> F[0:4] = [0.0, -1.0, 1.0, 0.0]        # 2x2 rotation generator at offset 0
 >>> F[4:6] = [1.0, 0.0]                   # v at offset 4
@@ -30,9 +30,9 @@ import numpy as np
 from numba import carray, njit, types
 from numba.extending import intrinsic
 
-from ._linalg import expm2_inc_nb
+from .._linalg import expm2_inc_nb
 
-from ._kern_codes import EXPMV_FALLBACK  # noqa: F401  (beyond: Pade; Taylor steps add rounding)
+from .codes import EXPMV_FALLBACK  # noqa: F401  (beyond: Pade; Taylor steps add rounding)
 TAYLOR_TOL = 1.1e-16
 THETA_STEP = 2.0
 _INV = tuple(1.0 / k if k else 0.0 for k in range(64))   # 1/k without divisions

@@ -1,7 +1,7 @@
 """Exact piecewise-affine engine: Python side.
 
-Owns the packed arrays the compiled kernel (:mod:`solvers._kernel`) reads
-(layout in :mod:`solvers._kern_layout`) and answers its requests: derive a
+Owns the packed arrays the compiled kernel (:mod:`solvers.exact.kernel`) reads
+(layout in :mod:`solvers.exact.layout`) and answers its requests: derive a
 mode, resolve a reset map, grow a buffer. Everything else (stepping,
 crossings, mode selection, bookkeeping) runs compiled.
 """
@@ -11,14 +11,14 @@ import functools
 
 import numpy as np
 
-from . import _kern_codes as K          # return codes: numba-free
-from . import _kern_layout as LY
-from ._affine_forms import augment, quadratic_generator
-from ._aot import kernel_run            # compiled run (AOT module, or numba's JIT)
-from ._common import (EngineOutput, ModeCache, NotAffineError, SampleBudgetError,
+from . import codes as K          # return codes: numba-free
+from . import layout as LY
+from .._affine_forms import augment, quadratic_generator
+from .aot import kernel_run            # compiled run (AOT module, or numba's JIT)
+from .._common import (EngineOutput, ModeCache, NotAffineError, SampleBudgetError,
                       switches_state, switches_text)
-from .selection import REL_GUARD_TOL, REL_STATE_TOL, time_resolution
-from .statistics import (balance_scales, generator, lift, monomial_scales, monomials,
+from ..selection import REL_GUARD_TOL, REL_STATE_TOL, time_resolution
+from ..statistics import (balance_scales, generator, lift, monomial_scales, monomials,
                          track_rows)
 
 __all__ = ["run_exact"]
@@ -361,7 +361,7 @@ def run_exact(system, cache: ModeCache, resets, t0, t1, x0, key0, sched_t, sched
     n1 = n + 1
     nw4 = 0
     if stats and n_signals:
-        from .statistics import MAX_NW4, monomials
+        from ..statistics import MAX_NW4, monomials
         nw4 = len(monomials(n1, 4))
         nw4 = nw4 if nw4 <= MAX_NW4 else 0
     tabs = _Tables(n, m, gmax=bin(cache.auto_mask).count("1"),   # a guard per diode, usually

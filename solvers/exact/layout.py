@@ -5,7 +5,7 @@ Why: numba reference-counts every array handed to a function (atomically),
 and the per-interval work is only a few hundred flops, so passing a dozen
 arrays through a few calls per interval would cost more than the physics.
 With two arrays, seen as raw pointers inside the kernel
-(:func:`solvers._kern_math.raw`: no owner, no negative-index fix-up), the
+(:func:`solvers.exact.kmath.raw`: no owner, no negative-index fix-up), the
 bookkeeping is gone.
 
 Each table names its slots in order; the module defines ``I_<NAME>`` (int
@@ -206,7 +206,7 @@ I_SECTIONS = (
     ("IRI", "int reset entries", lambda d: d.rcap * d.LRI),
 )
 
-N_POLY = 3 * 33         # 3 derivative orders x (KP + 1) terms, see solvers._kern_roots
+N_POLY = 3 * 33         # 3 derivative orders x (KP + 1) terms, see solvers.exact.roots
 BCAP = 128              # window intervals buffered per cache slot (statistics in bulk)
 N_PVEC = 35             # Taylor vectors kept (KP + 3)
 CACHE_SLOTS = 4

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._kern_layout import I_N1
-from ._kern_math import newton_or_bisect
+from .layout import I_N1
+from .kmath import newton_or_bisect
 
 EPS = 2.220446049250313e-16
 KP = 32                 # most Taylor terms kept (per derivative order)
@@ -79,7 +79,7 @@ def poly_at(F, pc, K, j, dx):
 @njit(cache=True, inline="always")
 def rtsafe_poly(F, pc, K, j, sgn, a, lo, hi, flo, fhi, target, noise, tol_t):
     """Root of ``f = sgn s^(j) - target`` in ``[lo, hi]`` with ``f(lo) <= 0 < f(hi)``;
-    as :func:`solvers._kernel_scan.rtsafe`, on the polynomial."""
+    as :func:`solvers.exact.scan.rtsafe`, on the polynomial."""
     tau = lo - flo * (hi - lo) / (fhi - flo)
     if not (lo < tau < hi):
         tau = 0.5 * (lo + hi)

@@ -20,7 +20,7 @@ whose embedded key differs is rebuilt, never trusted. Prebuild with
 ``numba.pycc`` is deprecated upstream (pending deprecation since numba
 0.57). If it disappears, or there is no C compiler, or the build fails for
 any reason, :func:`kernel_run` warns once (:class:`KernelBuildWarning`, with
-the reason) and returns the numba JIT ``solvers._kernel.run``: results are
+the reason) and returns the numba JIT ``solvers.exact.kernel.run``: results are
 the same, only start-up is slower.
 
 Environment
@@ -35,10 +35,10 @@ SOLVERS_KERNEL_CPU
 
 Examples
 --------
->>> from solvers import _aot
->>> len(_aot.kernel_key())
+>>> from solvers.exact import aot
+>>> len(aot.kernel_key())
 40
->>> _aot.kernel_path().name.startswith("bgkernel_")
+>>> aot.kernel_path().name.startswith("bgkernel_")
 True
 """
 from __future__ import annotations
@@ -56,19 +56,19 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _jitcache
+from .. import _jitcache
 
 __all__ = ["kernel_run", "kernel_info", "kernel_dir", "kernel_key", "kernel_path", "ensure_kernel",
            "KernelBuildWarning", "KernelLoadError", "RUN_SIGNATURE"]
 
-# Types of solvers._kernel.run's arguments, as solvers.exact passes them:
+# Types of solvers.exact.kernel.run's arguments, as solvers.exact passes them:
 # F, I, sched_t, sched_b, t_eval, SF, SI, EF, EI, RSF, RSI, ZF, ZI.
 RUN_SIGNATURE = ("i8(f8[::1], i8[::1], f8[::1], i8[::1], f8[::1], f8[:, ::1], i8[::1], f8[::1], "
                  "i8[:, ::1], f8[:, ::1], i8[:, ::1], f8[::1], i8[::1])")
 FORMAT = 1                  # bump when the build recipe below changes
 BUILD_TIMEOUT = 1800.0      # seconds
 KEEP = 8                    # kernels kept per directory (newest first)
-_PKG_PARENT = str(Path(__file__).resolve().parent.parent)
+_PKG_PARENT = str(Path(__file__).resolve().parents[2])     # holds the solvers package
 _SUFFIX = importlib.machinery.EXTENSION_SUFFIXES[0]
 
 
@@ -202,7 +202,7 @@ def _build(out_dir, key, cpu, digest):
     """
     import subprocess
     code = (f"import sys; sys.path.insert(0, {_PKG_PARENT!r}); "
-            "from solvers._aot import _compile_main; _compile_main(sys.argv[1:])")
+            "from solvers.exact.aot import _compile_main; _compile_main(sys.argv[1:])")
     args = [sys.executable, "-c", code, str(out_dir), key, cpu, digest]
     p = subprocess.run(args, capture_output=True, text=True, timeout=BUILD_TIMEOUT,
                        stdin=subprocess.DEVNULL)
@@ -225,18 +225,18 @@ def _compile_main(argv):
         warnings.simplefilter("ignore", PendingDeprecationWarning)   # pycc is deprecated
         from numba.core.sigutils import normalize_signature
         from numba.pycc import CC
-    from . import _kernel
-    py_run = _kernel.run.py_func
+    from . import kernel
+    py_run = kernel.run.py_func
     n_args = len(normalize_signature(RUN_SIGNATURE)[0])
     if len(inspect.signature(py_run).parameters) != n_args:
-        raise RuntimeError(f"solvers._kernel.run does not take the {n_args} arguments of "
-                           "RUN_SIGNATURE (update solvers/_aot.py)")
+        raise RuntimeError(f"solvers.exact.kernel.run does not take the {n_args} arguments of "
+                           "RUN_SIGNATURE (update solvers/exact/aot.py)")
     kid = _kernel_id(key)
 
     def kernel_id():
         return kid
 
-    cc = CC(_name(key), source_module=_kernel)
+    cc = CC(_name(key), source_module=kernel)
     cc.output_dir = out_dir
     cc.target_cpu = "host" if cpu == "host" else ""
     cc.verbose = False
@@ -323,7 +323,7 @@ _MEMO = {}
 
 def _resolve(mode):
     if mode == "jit":
-        from ._kernel import run
+        from .kernel import run
         return run, {"kind": "jit", "path": None, "built": False, "reason": "SOLVERS_KERNEL=jit"}
     if mode != "aot":
         raise ValueError(f"SOLVERS_KERNEL must be 'aot' or 'jit', not {mode!r}")
@@ -335,7 +335,7 @@ def _resolve(mode):
     warnings.warn(f"solvers: no ahead-of-time compiled exact-engine kernel ({reason}); using "
                   "the numba JIT kernel instead (same results, slower start-up). Set "
                   "SOLVERS_KERNEL=jit to choose it explicitly.", KernelBuildWarning, stacklevel=4)
-    from ._kernel import run
+    from .kernel import run
     return run, {"kind": "jit", "path": None, "built": False, "reason": reason}
 
 

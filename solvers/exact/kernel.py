@@ -2,12 +2,12 @@
 
 ``run`` advances from schedule edge to schedule edge, propagating with
 cached matrix exponentials (``expmv`` on truncated intervals; the steps
-themselves are in :mod:`solvers._kern_step`), locating
+themselves are in :mod:`solvers.exact.step`), locating
 guard crossings on the closed-form solution and selecting the consistent
 mode after every event, all in compiled code. It returns to Python only to
 ask for something (a mode not derived yet, a reset map not known yet, more
 buffer room) or when finished/failed. It is resumable: its whole state is
-in the packed arrays ``F``/``I`` (:mod:`solvers._kern_layout`), and a
+in the packed arrays ``F``/``I`` (:mod:`solvers.exact.layout`), and a
 pending event is committed atomically (nothing is recorded before every
 request is satisfied).
 
@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._kern_layout import (F_MAXSTEP, F_PVA, F_T, F_TEND, F_TPEND, F_WA, F_WB, F_ZWIN, I_CPG,
+from .layout import (F_MAXSTEP, F_PVA, F_T, F_TEND, F_TPEND, F_WA, F_WB, F_ZWIN, I_CPG,
                            I_CTRL, I_CBULK, I_FCF, I_FSNAP0, I_FSNAP1, I_FYS, I_ICI, I_LC, I_LCI,
                            I_NMODES, I_S, I_SNAP, I_SNAPM0, I_SNAPM1, I_STATS, I_TRK,
                            I_FCMP, I_FINAL, I_FMF, I_FRESH, I_FS0, I_FULL, I_FW1, I_FW2, I_FWV,
@@ -31,16 +31,16 @@ from ._kern_layout import (F_MAXSTEP, F_PVA, F_T, F_TEND, F_TPEND, F_WA, F_WB, F
                            I_NSTEPS, I_NSW, I_NW, I_OAL, I_OG, I_ONG, I_PEND, I_PEND_FORCED,
                            I_PEND_OLD, I_PEND_SW, I_PVK, I_RESETMODE, I_TEV, I_USETEV, I_ZCNT,
                            I_ZPOS)
-from ._kern_math import copyv, expmv, mv, raw, unmanaged2
-from ._kern_step import (acc, advance, advance_poly, energy, flush_energies, noise, products,
+from .kmath import copyv, expmv, mv, raw, unmanaged2
+from .step import (acc, advance, advance_poly, energy, flush_energies, noise, products,
                          push_sample, state_at, step_cached)
-from ._kern_stats import buffer_add, flush_slot, moments_direct, track_at, track_stretch
-from ._kernel_scan import cache_fill, cache_lookup, nsub_for, scan
-from ._kernel_select import (SEL_INCONSISTENT, SEL_NEED_MODE, SEL_NEED_RESET, apply_reset,
+from .stats import buffer_add, flush_slot, moments_direct, track_at, track_stretch
+from .scan import cache_fill, cache_lookup, nsub_for, scan
+from .select import (SEL_INCONSISTENT, SEL_NEED_MODE, SEL_NEED_RESET, apply_reset,
                              lookup_mode, lookup_reset, select)
 
 # pending kinds / event kinds, return codes (numba-free module, re-exported here)
-from ._kern_codes import (BUF_EVENTS, BUF_RESETS, BUF_SAMPLES, DONE,  # noqa: F401
+from .codes import (BUF_EVENTS, BUF_RESETS, BUF_SAMPLES, DONE,  # noqa: F401
                           INCONSISTENT, KIND_GUARD, KIND_SCHEDULE, MAX_EVENTS, NEED_MODE,
                           NEED_RESET, NONFINITE, P_GUARD, P_INIT, P_NONE, P_SCHED, ZENO)
 

@@ -3,15 +3,15 @@
 Keys are int64 bit masks (bit ``i`` = switch ``i`` closed/conducting). The
 algorithm mirrors :func:`solvers.selection.select_mode` (the Python
 version used by the stiff engine); see that docstring for the rules, and
-:mod:`solvers._kern_layout` for the table layout.
+:mod:`solvers.exact.layout` for the table layout.
 """
 from __future__ import annotations
 
 from numba import njit
 
-from . import _linalg  # noqa: F401  (drops stale numba caches before any is loaded)
+from .. import _linalg  # noqa: F401  (drops stale numba caches before any is loaded)
 
-from ._kern_layout import (F_DT, F_REL, I_AUTO, I_FDA, I_FFL, I_FMF, I_FRF, I_FSA, I_FSG,
+from .layout import (F_DT, F_REL, I_AUTO, I_FDA, I_FFL, I_FMF, I_FRF, I_FSA, I_FSG,
                            I_GMAX, I_GS, I_IBITS, I_IINFO, I_IMI, I_IRI, I_IVIS, I_LF, I_LI,
                            I_LRI, I_M, I_N, I_N1, I_NMODES, I_NRES, I_OGD, MEMO)
 
