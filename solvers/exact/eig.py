@@ -24,8 +24,8 @@ import math
 
 from numba import njit
 
-from .layout import (I_FEZ, I_FMF, I_LF, I_N1, I_OE2, I_OE2I, I_OE4, I_OE4I, I_OEIG,
-                           I_OEV, I_OEW, I_OLV, I_OMU2, I_OMU4, I_ONM)
+from .layout import (I_FEZ, I_FMF, I_LF, I_N1, I_OE2, I_OE2I, I_OE4, I_OE4I, I_OEIG, I_OEV, I_OEW,
+                     I_OLV, I_OMU2, I_OMU4, I_ONM)
 from .kmath import EXPMV_FALLBACK
 
 

@@ -15,11 +15,10 @@ from . import codes as K          # return codes: numba-free
 from . import layout as LY
 from .._affine_forms import augment, quadratic_generator
 from .aot import kernel_run            # compiled run (AOT module, or numba's JIT)
-from .._common import (EngineOutput, ModeCache, NotAffineError, SampleBudgetError,
-                      switches_state, switches_text)
+from .._common import (EngineOutput, ModeCache, NotAffineError, SampleBudgetError, switches_state,
+                       switches_text)
 from ..selection import REL_GUARD_TOL, REL_STATE_TOL, time_resolution
-from ..statistics import (balance_scales, generator, lift, monomial_scales, monomials,
-                         track_rows)
+from ..statistics import (balance_scales, generator, lift, monomial_scales, monomials, track_rows)
 
 __all__ = ["run_exact"]
 

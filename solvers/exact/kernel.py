@@ -21,28 +21,26 @@ from __future__ import annotations
 
 from numba import njit
 
-from .layout import (F_MAXSTEP, F_PVA, F_T, F_TEND, F_TPEND, F_WA, F_WB, F_ZWIN, I_CPG,
-                           I_CTRL, I_CBULK, I_FCF, I_FSNAP0, I_FSNAP1, I_FYS, I_ICI, I_LC, I_LCI,
-                           I_NMODES, I_S, I_SNAP, I_SNAPM0, I_SNAPM1, I_STATS, I_TRK,
-                           I_FCMP, I_FINAL, I_FMF, I_FRESH, I_FS0, I_FULL, I_FW1, I_FW2, I_FWV,
-                           I_FWV2, I_FX, I_FXC, I_FXP, I_FXQ, I_FY0, I_FZ, I_HITS, I_ICNT,
-                           I_IINFO, I_IMI, I_IRI, I_K, I_LF, I_LI, I_LRI, I_M, I_MAXEV, I_MODE, I_N,
-                           I_N1, I_NB, I_NE, I_NEED_A, I_NEED_B, I_NEED_C, I_NLOC, I_NR, I_NS,
-                           I_NSTEPS, I_NSW, I_NW, I_OAL, I_OG, I_ONG, I_PEND, I_PEND_FORCED,
-                           I_PEND_OLD, I_PEND_SW, I_PVK, I_RESETMODE, I_TEV, I_USETEV, I_ZCNT,
-                           I_ZPOS)
+from .layout import (F_MAXSTEP, F_PVA, F_T, F_TEND, F_TPEND, F_WA, F_WB, F_ZWIN, I_CPG, I_CTRL,
+                     I_CBULK, I_FCF, I_FSNAP0, I_FSNAP1, I_FYS, I_ICI, I_LC, I_LCI, I_NMODES, I_S,
+                     I_SNAP, I_SNAPM0, I_SNAPM1, I_STATS, I_TRK, I_FCMP, I_FINAL, I_FMF, I_FRESH,
+                     I_FS0, I_FULL, I_FW1, I_FW2, I_FWV, I_FWV2, I_FX, I_FXC, I_FXP, I_FXQ, I_FY0,
+                     I_FZ, I_HITS, I_ICNT, I_IINFO, I_IMI, I_IRI, I_K, I_LF, I_LI, I_LRI, I_M,
+                     I_MAXEV, I_MODE, I_N, I_N1, I_NB, I_NE, I_NEED_A, I_NEED_B, I_NEED_C, I_NLOC,
+                     I_NR, I_NS, I_NSTEPS, I_NSW, I_NW, I_OAL, I_OG, I_ONG, I_PEND, I_PEND_FORCED,
+                     I_PEND_OLD, I_PEND_SW, I_PVK, I_RESETMODE, I_TEV, I_USETEV, I_ZCNT, I_ZPOS)
 from .kmath import copyv, expmv, mv, raw, unmanaged2
 from .step import (acc, advance, advance_poly, energy, flush_energies, noise, products,
-                         push_sample, state_at, step_cached)
+                   push_sample, state_at, step_cached)
 from .stats import buffer_add, flush_slot, moments_direct, track_at, track_stretch
 from .scan import cache_fill, cache_lookup, nsub_for, scan
-from .select import (SEL_INCONSISTENT, SEL_NEED_MODE, SEL_NEED_RESET, apply_reset,
-                             lookup_mode, lookup_reset, select)
+from .select import (SEL_INCONSISTENT, SEL_NEED_MODE, SEL_NEED_RESET, apply_reset, lookup_mode,
+                     lookup_reset, select)
 
 # pending kinds / event kinds, return codes (numba-free module, re-exported here)
 from .codes import (BUF_EVENTS, BUF_RESETS, BUF_SAMPLES, DONE,  # noqa: F401
-                          INCONSISTENT, KIND_GUARD, KIND_SCHEDULE, MAX_EVENTS, NEED_MODE,
-                          NEED_RESET, NONFINITE, P_GUARD, P_INIT, P_NONE, P_SCHED, ZENO)
+                    INCONSISTENT, KIND_GUARD, KIND_SCHEDULE, MAX_EVENTS, NEED_MODE, NEED_RESET,
+                    NONFINITE, P_GUARD, P_INIT, P_NONE, P_SCHED, ZENO)
 
 
 @njit(cache=True, inline="always")

@@ -20,12 +20,11 @@ import math
 import numpy as np
 from numba import njit
 
-from .layout import (F_DT, F_PVA, F_REL, I_CPE, I_CPG, I_CPH, I_CPS, I_FCF, I_FDA, I_FFL,
-                           I_FMF, I_FPC, I_FPV, I_FRESH, I_FSA, I_FSG, I_FTH, I_FW1, I_FW2,
-                           I_FY0, I_FYA, I_FYB, I_FYBUF, I_GS, I_ICI, I_ICNT, I_IMI, I_LC,
-                           I_LCI, I_LF, I_LI, I_M, I_N, I_N1, I_NB, I_NEXPM, I_NSUBMIN, I_NW,
-                           I_OAL, I_OG, I_OGD, I_OM, I_ONM, I_OOM, I_ORK, I_PVK, I_S, I_STATS,
-                           I_FX, I_OLAM, I_CBULK, I_CBN)
+from .layout import (F_DT, F_PVA, F_REL, I_CPE, I_CPG, I_CPH, I_CPS, I_FCF, I_FDA, I_FFL, I_FMF,
+                     I_FPC, I_FPV, I_FRESH, I_FSA, I_FSG, I_FTH, I_FW1, I_FW2, I_FY0, I_FYA, I_FYB,
+                     I_FYBUF, I_GS, I_ICI, I_ICNT, I_IMI, I_LC, I_LCI, I_LF, I_LI, I_M, I_N, I_N1,
+                     I_NB, I_NEXPM, I_NSUBMIN, I_NW, I_OAL, I_OG, I_OGD, I_OM, I_ONM, I_OOM, I_ORK,
+                     I_PVK, I_S, I_STATS, I_FX, I_OLAM, I_CBULK, I_CBN)
 from .kmath import copyv, expmv, mvinc, newton_or_bisect, rdot
 from .stats import flush_slot
 from .step import flush_energy_slot

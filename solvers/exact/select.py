@@ -11,9 +11,9 @@ from numba import njit
 
 from .. import _linalg  # noqa: F401  (drops stale numba caches before any is loaded)
 
-from .layout import (F_DT, F_REL, I_AUTO, I_FDA, I_FFL, I_FMF, I_FRF, I_FSA, I_FSG,
-                           I_GMAX, I_GS, I_IBITS, I_IINFO, I_IMI, I_IRI, I_IVIS, I_LF, I_LI,
-                           I_LRI, I_M, I_N, I_N1, I_NMODES, I_NRES, I_OGD, MEMO)
+from .layout import (F_DT, F_REL, I_AUTO, I_FDA, I_FFL, I_FMF, I_FRF, I_FSA, I_FSG, I_GMAX, I_GS,
+                     I_IBITS, I_IINFO, I_IMI, I_IRI, I_IVIS, I_LF, I_LI, I_LRI, I_M, I_N, I_N1,
+                     I_NMODES, I_NRES, I_OGD, MEMO)
 
 SEL_OK, SEL_NEED_MODE, SEL_NEED_RESET, SEL_INCONSISTENT = 0, 1, 2, 3
 MAX_COMBO_BITS = 12

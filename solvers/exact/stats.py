@@ -29,14 +29,12 @@ import math
 import numpy as np
 from numba import njit
 
-from .layout import (BCAP, I_CA1, I_CA4, I_CBN, I_CBULK, I_CBY, I_CPH, I_FBC, I_FBT,
-                           I_FBV, I_FMF, I_FPR, I_FS0, I_FS1, I_FS2, I_FS3, I_FST, I_FTDR,
-                           I_FW1, I_FW2, I_FWV, I_FWV2, I_FYBUF, I_FYS, I_GMAX, I_IMI, I_LF,
-                           I_LI, I_LST, I_N1, I_NEXPM, I_NW, I_NW4, I_OD2, I_OD4, I_OEIG,
-                           I_ODB, I_OK2, I_OK4, I_OLAM, I_OM, I_OMB, I_ONK2, I_ONK4, I_ONM,
-                           I_ONMB, I_OOM, I_OTA,
-                           I_OTAD, I_OTD, I_OTR, I_SM1, I_SM4, I_SMAX, I_SMIN, I_STF, I_STMAX,
-                           I_STMIN)
+from .layout import (BCAP, I_CA1, I_CA4, I_CBN, I_CBULK, I_CBY, I_CPH, I_FBC, I_FBT, I_FBV, I_FMF,
+                     I_FPR, I_FS0, I_FS1, I_FS2, I_FS3, I_FST, I_FTDR, I_FW1, I_FW2, I_FWV, I_FWV2,
+                     I_FYBUF, I_FYS, I_GMAX, I_IMI, I_LF, I_LI, I_LST, I_N1, I_NEXPM, I_NW, I_NW4,
+                     I_OD2, I_OD4, I_OEIG, I_ODB, I_OK2, I_OK4, I_OLAM, I_OM, I_OMB, I_ONK2,
+                     I_ONK4, I_ONM, I_ONMB, I_OOM, I_OTA, I_OTAD, I_OTD, I_OTR, I_SM1, I_SM4,
+                     I_SMAX, I_SMIN, I_STF, I_STMAX, I_STMIN)
 from .eig import eig_apply, eig_integral, stiff_eigen
 from .kmath import EXPMV_FALLBACK, expmv, expmv_int, rdot
 from .step import products

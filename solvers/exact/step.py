@@ -13,11 +13,10 @@ from __future__ import annotations
 
 from numba import njit
 
-from .layout import (F_DT, F_RELX, I_CAE, I_CPE, I_CPH, I_FCF, I_FCMP, I_FMF, I_FPV,
-                           I_FS0, I_FS1, I_FS2, I_FS3, I_FSG, I_FW1, I_FW2, I_FWV, I_FWV2,
-                           I_FXS, I_FY0, I_ICI, I_LC, I_LCI, I_LF, I_M, I_N, I_N1, I_NB,
-                           I_NMODES, I_NS, I_NW, I_OAL, I_OD2, I_OEIG, I_OG, I_OM, I_ONG, I_ONK,
-                           I_ONM, I_S)
+from .layout import (F_DT, F_RELX, I_CAE, I_CPE, I_CPH, I_FCF, I_FCMP, I_FMF, I_FPV, I_FS0, I_FS1,
+                     I_FS2, I_FS3, I_FSG, I_FW1, I_FW2, I_FWV, I_FWV2, I_FXS, I_FY0, I_ICI, I_LC,
+                     I_LCI, I_LF, I_M, I_N, I_N1, I_NB, I_NMODES, I_NS, I_NW, I_OAL, I_OD2, I_OEIG,
+                     I_OG, I_OM, I_ONG, I_ONK, I_ONM, I_S)
 from .eig import eig_apply, eig_integral, stiff_eigen
 from .kmath import EXPMV_FALLBACK, copyv, expmv, expmv_int, expmv_mixed
 
