@@ -6,7 +6,8 @@ say, ``exact/scan.py`` the cached ``run`` would be stale. When the first of the
 package's numba modules is imported (:mod:`solvers._linalg` calls :func:`refresh`;
 ``import solvers`` does not), we hash every module the compiled code is built from and,
 when the hash changed, drop this package's numba cache files (``*.nbi``/``*.nbc`` in
-``solvers/__pycache__`` and ``solvers/exact/__pycache__``; a custom ``NUMBA_CACHE_DIR`` is left alone).
+``solvers/__pycache__`` and ``solvers/exact/__pycache__``; a custom ``NUMBA_CACHE_DIR``
+is left alone).
 The same hash names the ahead-of-time compiled kernel (:mod:`solvers.exact.aot`).
 
 Examples

@@ -122,12 +122,12 @@ def kernel_ready(load=False):
         from . import _nl_kernel
         _KERNEL.append(_nl_kernel)
     if load and not _WARM:
-        _WARM.append(True)
         if not _cached() and sys.stderr is not None:   # said, never hidden in a first run
             print("solvers: compiling the EXPRB segments into numba's cache (once, about "
                   "20 s; `python -m solvers.build_kernel` does it ahead)", file=sys.stderr,
                   flush=True)
         warm_up()
+        _WARM.append(True)
     return _KERNEL[0]
 
 
