@@ -120,20 +120,40 @@ class _Compiler:
         self.b, self.names = builder, names
 
     def expr(self, node) -> int:
+        """The register of ``node``'s value."""
+        v, r = self._value(node)
+        return self.b.const(v) if r is None else r
+
+    def _value(self, node):
+        """``(constant, None)`` for a constant subexpression (folded bottom-up, once per
+        node), else ``(None, register)``."""
         b = self.b
-        v = _number(node)
-        if v is not None:
-            return b.const(v)
+        if isinstance(node, ast.Constant):
+            v = _number(node)
+            if v is None:
+                raise TapeError(f"unsupported constant {node.value!r}")
+            return v, None
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+            v, r = self._value(node.operand)
+            neg = isinstance(node.op, ast.USub)
+            if r is None:
+                return (-v if neg else v), None
+            return None, (b.op("neg", r) if neg else r)
+        if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
+            (va, ra), (vb, rb) = self._value(node.left), self._value(node.right)
+            name = _BINARY[type(node.op)]
+            if ra is None and rb is None and not (name == "div" and vb == 0.0):
+                return _FOLD[name](va, vb), None
+            return None, b.op(name, b.const(va) if ra is None else ra,
+                              b.const(vb) if rb is None else rb)
+        return None, self._register(node)
+
+    def _register(self, node) -> int:
+        b = self.b
         if isinstance(node, ast.Name):
             if node.id not in self.names:
                 raise TapeError(f"unknown name {node.id!r}")
             return self.names[node.id]
-        if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
-            return b.op("neg", self.expr(node.operand))
-        if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.UAdd):
-            return self.expr(node.operand)
-        if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
-            return b.op(_BINARY[type(node.op)], self.expr(node.left), self.expr(node.right))
         if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
             base = self.expr(node.left)
             k = _number(node.right)
